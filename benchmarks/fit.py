@@ -13,15 +13,16 @@ import time
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-import jax  # noqa: E402
-import jax.numpy as jnp  # noqa: E402
-import numpy as np  # noqa: E402
+import jax
+import jax.numpy as jnp
+import numpy as np
+from _machine import machine, write_json
 
-import ehl_jax as ej  # noqa: E402
-from _machine import machine, write_json  # noqa: E402
-from ehl_jax.fitting import StribeckData, TimeSeriesData, stribeck_jvp  # noqa: E402
-from ehl_jax.fitting.fit import stribeck_path, timeseries_jvp  # noqa: E402
-from ehl_jax.tabulate import table_for  # noqa: E402
+import ehl_jax as ej
+from ehl_jax.fitting import StribeckData, TimeSeriesData, stribeck_jvp
+from ehl_jax.fitting.fit import stribeck_path, timeseries_jvp
+from ehl_jax.solvers.transient import single_thread_blas
+from ehl_jax.tabulate import table_for
 
 PARAMS = ("tau_contact", "h_rms")
 
@@ -44,7 +45,7 @@ def bench_stribeck(num, tab):
     t0 = time.perf_counter()
     vals, _ = stribeck_jvp(truth, speeds, PARAMS, num, tab)
     compile_s = time.perf_counter() - t0
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(1)
     data = StribeckData(speed=speeds, mu=vals["mu"] * (1 + 0.02 * rng.standard_normal(30)), name="bench")
     start = truth.replace(tau_contact=2e6, h_rms=2e-6)
     res = ej.fit(start, data, PARAMS, numerics=num, tables=tab, progress=False)
@@ -122,9 +123,12 @@ def main():
     m = machine()
     num = ej.Numerics(n_cells=a.cells)
     tab = table_for(ej.Case.preset("default"))
-    rows = [bench_stribeck(num, tab)]
-    if not a.skip_ramp:
-        rows.append(bench_ramp(num, tab))
+    # one OpenBLAS thread throughout (as ehl_jax.fit and ehl_jax.transient do): the per-speed LUs are small and
+    # multi-threaded OpenBLAS spins on a busy CPU (measured 0.3 s vs 26 s for one 32-speed Jacobian)
+    with single_thread_blas():
+        rows = [bench_stribeck(num, tab)]
+        if not a.skip_ramp:
+            rows.append(bench_ramp(num, tab))
     print(f"machine: {m['cpu']}, {m['cores']} cores, jax {m['jax']} ({m['backend']}); grid {num.n_cells} cells, "
           f"domain ±{num.domain}ℓ; default preset, fit (tau_contact, h_rms) from 2x off, 2 % noise, LM")
     hdr = (f"{'data':>14} {'pts':>4} {'compile s':>9} {'fit s':>6} {'iters':>5} {'evals':>5} {'fwd s':>6} "
@@ -138,7 +142,9 @@ def main():
               f"{e['tau_contact']:+.2%}, {e['h_rms']:+.2%}")
     print("fit s includes the first (compiling) evaluation only when 'compile s' is 0; jac = forward-mode Jacobian "
           "of all residuals (2 tangents) incl. its primal; rev = reverse-mode gradient of the loss")
-    write_json(a.out, {"machine": m, "cells": num.n_cells, "rows": rows})
+    load = os.getloadavg()
+    print(f"load average during the run: {load[0]:.1f} (1 min), {load[2]:.1f} (15 min) on {os.cpu_count()} cores")
+    write_json(a.out, {"machine": m, "cells": num.n_cells, "rows": rows, "loadavg": load})
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["configure", "run", "plot_fit"]
+__all__ = ["configure", "plot_fit", "run"]
 
 
 def configure(p: argparse.ArgumentParser) -> None:

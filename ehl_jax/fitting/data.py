@@ -40,7 +40,7 @@ import numpy as np
 
 from ..errors import InputFileError
 
-__all__ = ["RigData", "StribeckData", "TimeSeriesData", "load_rig_data", "parse_rig_csv", "UNITS", "COLUMNS"]
+__all__ = ["COLUMNS", "UNITS", "RigData", "StribeckData", "TimeSeriesData", "load_rig_data", "parse_rig_csv"]
 
 #: unit tables: quantity → {unit spelling (lower case): factor to SI}
 UNITS: dict[str, dict[str, float]] = {

@@ -16,8 +16,8 @@ Example (the seal-design notebook)::
 Objective (``objective=``): ``"peak_mu"`` — a smooth maximum of μ over the speeds, (Σ μᵢᵏ)^{1/k} with k =
 ``sharpness`` (32: within 10 % of the true peak for 20 speeds, and differentiable where the peak jumps between
 speeds), so it captures the boundary plateau and the mixed-regime peak alike; ``"mean_mu"`` — the mean of μ over the
-(log-spaced) speeds; ``"breakloose"`` — the friction peak of a ramp start-up from rest (a transient run per
-evaluation; needs ``ramp=``), or any JAX-traceable callable of the dict of steady observables over the speeds
+(log-spaced) speeds; ``"breakloose"`` — the smooth peak of μ(t) of a ramp start-up from rest (a plain transient run and
+one differentiated run per parameter per evaluation; needs ``ramp=``), or any JAX-traceable callable of the dict of steady observables over the speeds
 (:data:`ehl_jax.fitting.fit.OUTPUTS`, each an array over ``speeds``).
 
 Constraints: :class:`Constraint` (quantity at a speed, ``">="`` or ``"<="`` a limit) — imposed exactly by SLSQP
@@ -29,8 +29,8 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
 
 import jax
 import jax.numpy as jnp
@@ -40,7 +40,7 @@ from .. import _config  # noqa: F401
 from ..case import FIELDS
 from ..errors import ConvergenceError, ParameterError
 from ..line_contact.grid import Numerics
-from .fit import LINEAR_FIELDS, OUTPUTS, _progress, check_params, stribeck_jvp
+from .fit import LINEAR_FIELDS, OUTPUTS, _progress, _table, check_params, stribeck_jvp
 
 __all__ = ["Constraint", "DesignResult", "optimize_design", "smooth_peak"]
 
@@ -162,8 +162,6 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
     """
     from scipy.optimize import minimize
 
-    from ..tabulate import table_for
-
     t_start = time.perf_counter()
     params = check_params(params)
     for k in params:
@@ -183,7 +181,7 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
         raise ParameterError("speeds", speeds, "m/s", "a 1-D array of speeds > 0")
     all_speeds = np.concatenate([speeds, [c.speed for c in constraints]])
     num = numerics or Numerics()
-    tab = tables if tables is not None else table_for(case)
+    tab = _table(case, tables)
     breakloose = objective == "breakloose"
     obj_fn = None if breakloose else _objective_fn(objective, sharpness)
     if breakloose and ramp is None:
@@ -309,18 +307,27 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
 
 
 def _breakloose(case, params, num, tab, ramp, sharpness):
-    """Smooth peak of μ(t) of a start-up from rest and its gradient (d/d ln field), by reverse mode through
-    :func:`ehl_jax.transient`."""
+    """Smooth peak of μ(t) of a start-up from rest and its gradient (d/d ln field): a plain (adaptive) run of
+    :func:`ehl_jax.transient` fixes the time grid and length scale, then one forward-mode ``jax.jvp`` per
+    parameter differentiates every implicitly solved step on that grid."""
     import ehl_jax
 
     kin, t_end = ramp["kinematics"], float(ramp["t_end"])
     opts = {k: v for k, v in ramp.items() if k not in ("kinematics", "t_end")}
+    r0 = ehl_jax.transient(case, kin, t_end, numerics=num, tables=tab, error_check=False, progress=False, **opts)
+    tg, ell = np.asarray(r0.time_grid), float(r0.ell)
+    opts.pop("adapt", None)
     base = jnp.asarray([float(getattr(case, k)) for k in params])
 
-    def f(z):
-        c = case.replace(**{k: jnp.exp(z[j]) for j, k in enumerate(params)})
-        r = ehl_jax.transient(c, kin, t_end, numerics=num, tables=tab, error_check=False, progress=False, **opts)
+    def f(x):
+        c = case.replace(**{k: x[j] for j, k in enumerate(params)})
+        r = ehl_jax.transient(c, kin, t_end, numerics=num, tables=tab, time_grid=tg, length_scale=ell,
+                              error_check=False, progress=False, **opts)
         return smooth_peak(jnp.asarray(r.mu), sharpness)
 
-    v, g = jax.value_and_grad(f)(jnp.log(base))
+    g = []
+    v = None
+    for j in range(len(params)):
+        v, d = jax.jvp(f, (base,), (base * jnp.eye(len(params))[j],))
+        g.append(float(d))
     return float(v), np.asarray(g)

@@ -37,6 +37,7 @@ def ramp_kinematics():
 def make_examples(out_dir=None, cells: int | None = None) -> list[Path]:
     """Write the two example files (default: into the package's data folder); returns their paths."""
     import ehl_jax as ej
+
     from ..io import atomic_write_text
     from .fit import model_stribeck
 

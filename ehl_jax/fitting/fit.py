@@ -23,9 +23,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Sequence
 
 import jax
 import jax.numpy as jnp
@@ -35,9 +35,9 @@ from .. import _config  # noqa: F401
 from ..case import FIELDS, SHAPE_FIELDS
 from ..errors import ConvergenceError, EhlError, InputFileError, ParameterError
 from ..line_contact.grid import Numerics
-from .data import RigData, StribeckData, TimeSeriesData, load_rig_data
+from .data import RigData, TimeSeriesData, load_rig_data
 
-__all__ = ["fit", "FitResult", "DIFF_FIELDS", "stribeck_jvp", "stribeck_path", "model_stribeck", "timeseries_jvp"]
+__all__ = ["DIFF_FIELDS", "FitResult", "fit", "model_stribeck", "stribeck_jvp", "stribeck_path", "timeseries_jvp"]
 
 #: numeric fields that can be fitted or differentiated (the shape fields enter only through the table build)
 DIFF_FIELDS = ("radius", "load", "youngs_modulus", "poisson_ratio", "viscosity", "tau_contact", "h_rms", "cutoff_gap")
@@ -125,6 +125,15 @@ def _one_blas_thread():
     return single_thread_blas()
 
 
+def _table(case, tables):
+    """The :class:`~ehl_jax.tabulate.Tables` to use (a CaseTables from ``ej.tables`` is unwrapped)."""
+    from ..tabulate import CaseTables, table_for
+
+    if tables is None:
+        return table_for(case)
+    return tables.tab if isinstance(tables, CaseTables) else tables
+
+
 def _tangents(case, params: Sequence[str]) -> np.ndarray:
     """(p, K) tangent directions: d/d ln(value) for log fields, d/d value for linear ones."""
     T = np.zeros((len(params), len(DIFF_FIELDS)))
@@ -142,11 +151,9 @@ def stribeck_jvp(case, speeds, params: Sequence[str] = (), numerics: Numerics | 
     fields, ∂/∂field for ``poisson_ratio``. Forward mode through the implicit-differentiated solves; raises
     :class:`~ehl_jax.ConvergenceError` when a solve on the path does not converge.
     """
-    from ..tabulate import table_for
-
     params = check_params(params) if params else ()
     num = numerics or Numerics()
-    tab = tables if tables is not None else table_for(case)
+    tab = _table(case, tables)
     path, idx = stribeck_path(speeds)
     T = _tangents(case, params) if params else np.zeros((1, len(DIFF_FIELDS)))
     try:
@@ -155,7 +162,7 @@ def stribeck_jvp(case, speeds, params: Sequence[str] = (), numerics: Numerics | 
             y, dy = np.asarray(y), np.asarray(dy)
     except EhlError:
         raise
-    except Exception as e:  # noqa: BLE001 - equinox's runtime error from a failed solve inside the jitted path
+    except Exception as e:
         if "converge" not in str(e):
             raise
         raise ConvergenceError(
@@ -224,10 +231,8 @@ def timeseries_jvp(case, data: TimeSeriesData, params: Sequence[str], numerics: 
                    tables=None, transient_options: dict | None = None):
     """μ at the data times of a time series (:func:`ehl_jax.transient` driven by ``data.kinematics()``) and its
     derivatives (len(params), n) with respect to ln(field) (forward mode, one ``jax.jvp`` per parameter)."""
-    from ..tabulate import table_for
-
     params = check_params(params)
-    tab = tables if tables is not None else table_for(case)
+    tab = _table(case, tables)
     return _TransientModel(data, numerics or Numerics(), tab, transient_options)(_anonymous(case), params)
 
 
@@ -399,6 +404,8 @@ def _bounds(case, params, bounds) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = np.empty(len(params)), np.empty(len(params))
     for j, k in enumerate(params):
         v = float(getattr(case, k))
+        if k not in LINEAR_FIELDS and not v > 0:
+            raise ParameterError(k, v, FIELDS[k][0], "> 0 as a start value (positive fields are fitted as ln value)")
         if k in LINEAR_FIELDS:
             a, b = bounds.get(k, (-0.999, 0.5))
         else:
@@ -431,13 +438,11 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
 
     Time series (ramp start-ups) need :func:`ehl_jax.transient`; ``transient_options`` are passed to it.
     """
-    from ..tabulate import table_for
-
     t_start = time.perf_counter()
     params = check_params(params)
     datasets = _datasets(data, weights)
     num = numerics or Numerics()
-    tab = tables if tables is not None else table_for(case)
+    tab = _table(case, tables)
     if method not in ("lm", "optax"):
         raise ParameterError("method", method, "", "'lm' or 'optax'")
     max_iter = int(max_iter if max_iter is not None else (40 if method == "lm" else 300))

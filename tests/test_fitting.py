@@ -1,0 +1,326 @@
+"""Issue 5: gradients for users — rig-data loader, ``ehl_jax.fit`` (recovery with standard errors), design,
+``vmap`` over cases, and the ``ehl-jax fit`` command.
+
+Kept small for a 2-core CPU: a 96-cell grid and one 30-speed continuation path (32 with the lead-in), so the
+gradient checks, the recovery fit, the design example and the CLI share one compiled solver.
+"""
+
+import json
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ehl_jax as ej
+from ehl_jax.errors import InputFileError, ParameterError
+from ehl_jax.fitting import StribeckData, TimeSeriesData, example_path, parse_rig_csv, stribeck_jvp
+from ehl_jax.fitting.fit import stribeck_path
+from ehl_jax.solvers.transient import single_thread_blas
+from ehl_jax.tabulate import table_for
+
+NUM = ej.Numerics(n_cells=96)
+TRUTH = ej.Case.preset("default")
+SPEEDS = np.geomspace(1e-5, 1.0, 30)  # boundary plateau → mixed → full film
+
+
+# -- loader ---------------------------------------------------------------------------------------------------
+def test_loader_stribeck_units_and_sorting():
+    d = parse_rig_csv("# rig A\n\nspeed [mm/s], mu [-]\n10, 0.1\n1, 0.2\n# c\n100, 0.05\n", source="a.csv")
+    assert isinstance(d, StribeckData) and d.name == "a"
+    np.testing.assert_allclose(d.speed, [1e-3, 1e-2, 1e-1])  # converted and sorted
+    np.testing.assert_allclose(d.mu, [0.2, 0.1, 0.05])
+    d = parse_rig_csv("Velocity [cm/s];Friction coefficient;sigma [-]\n1;0.1;0.01\n", source="b.csv")
+    assert d.speed[0] == pytest.approx(0.01) and d.sigma[0] == 0.01
+
+
+def test_loader_timeseries_forces():
+    text = "time [ms], speed [m/s], friction force [mN], normal force [N]\n0, 0, 0, 2\n5, 0.01, 300, 2\n10, 0.02, 200, 2\n"
+    d = parse_rig_csv(text, source="r.csv")
+    assert isinstance(d, TimeSeriesData)
+    np.testing.assert_allclose(d.time, [0, 5e-3, 10e-3])
+    np.testing.assert_allclose(d.mu, [0, 0.15, 0.1])
+    kin = d.kinematics()  # collinear samples thinned to the corners
+    np.testing.assert_allclose(np.asarray(kin.times), [0, 10e-3])
+
+
+def test_packaged_examples_load():
+    s = ej.load_rig_data(example_path("stribeck"))
+    r = ej.load_rig_data(example_path("ramp"))
+    assert isinstance(s, StribeckData) and len(s) == 30 and s.speed[0] == pytest.approx(1e-5)
+    assert isinstance(r, TimeSeriesData) and r.time[-1] == pytest.approx(0.25)
+    assert len(r.kinematics().times) == 3  # (0, 0), (50 ms, 0.1 m/s), end
+
+
+@pytest.mark.parametrize("text, where", [
+    ("speed [m/s]\n1\n", "no friction column"),
+    ("mu [-]\n0.1\n", "no speed column"),
+    ("speed [m/s], mu [-]\n1, 0.1\n2, abc\n", "line 3, column 2 ('mu [-]'): 'abc' is not a number"),
+    ("speed [m/s], mu [-]\n1, 0.1\n2, nan\n", "line 3, column 2 ('mu [-]'): 'nan' is not finite"),
+    ("speed [m/s], mu [-]\n1, 0.1\n2, \n", "line 3, column 2 ('mu [-]'): empty value"),
+    ("speed [kg], mu [-]\n1, 0.1\n", "line 1, column 1 ('speed [kg]'): unit 'kg' is not a speed unit"),
+    ("speed, mu [-]\n1, 0.1\n", "line 1, column 1 ('speed'): no unit"),
+    ("time [s], speed [m/s], mu [-]\n0, 0, 0\n# x\n2, 1, 0.1\n1, 1, 0.1\n", "line 5, column 1 ('time [s]'): time 1 is "
+                                                                           "not after 2 on line 4"),
+    ("speed [m/s], mu [-]\n1, 0.1, 3\n", "line 2: 3 fields, the header has 2"),
+    ("speed [m/s], mu [-]\n-1, 0.1\n", "line 2, column 1 ('speed [m/s]'): speed -1 <= 0"),
+    ("speed [m/s], friction force [N]\n1, 0.1\n", "found friction force but not the other"),
+    ("# only a comment\n", "no header line"),
+    ("speed [m/s], mu [-]\n", "no data rows"),
+])
+def test_loader_errors_name_line_and_column(text, where):
+    with pytest.raises(InputFileError) as e:
+        parse_rig_csv(text, source="bad.csv")
+    assert "bad.csv" in str(e.value) and where in str(e.value)
+
+
+def test_loader_missing_file(tmp_path):
+    with pytest.raises(InputFileError, match="not found"):
+        ej.load_rig_data(tmp_path / "nope.csv")
+
+
+def test_shape_fields_are_refused_with_a_clear_error():
+    with pytest.raises(ParameterError, match="enters only through the table build"):
+        ej.fit(TRUTH, StribeckData(speed=[1e-3], mu=[0.1]), params=("hurst",), numerics=NUM)
+
+
+def test_path_contains_every_speed():
+    path, idx = stribeck_path(SPEEDS)
+    assert path.size == 32 and np.allclose(path[idx], SPEEDS) and np.all(np.diff(path) >= 0)
+
+
+# -- gradients ------------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def tab():
+    return table_for(TRUTH)
+
+
+@pytest.fixture(scope="module")
+def truth_curve(tab):
+    return stribeck_jvp(TRUTH, SPEEDS, ("tau_contact", "h_rms"), NUM, tab)
+
+
+@pytest.mark.parametrize("pair", [("tau_contact", "viscosity"), ("h_rms", "youngs_modulus"), ("radius", "load")])
+def test_steady_gradients_match_central_differences(pair, tab, truth_curve):
+    """∂μ/∂ln(field) at every speed (forward mode through the implicit-differentiated solves) against central
+    differences in ln(field) with a relative step of 1e-4: within 1e-4 relative at every speed where the
+    derivative is at least 5 % of its largest value over the curve, and within 1e-5 of that largest value
+    everywhere. (Where a derivative is ~1 % of its peak, in full film, the table interpolants' C¹ joins limit
+    the agreement to ~1e-4; measured worst: 8.5e-5 for h_rms at 0.30 m/s.)"""
+    _, ders = stribeck_jvp(TRUTH, SPEEDS, pair, NUM, tab)
+    eps = 1e-4
+    worst, worst_norm = {}, {}
+    for j, k in enumerate(pair):
+        x = float(getattr(TRUTH, k))
+        up = stribeck_jvp(TRUTH.replace(**{k: x * math.exp(eps)}), SPEEDS, pair, NUM, tab)[0]["mu"]
+        dn = stribeck_jvp(TRUTH.replace(**{k: x * math.exp(-eps)}), SPEEDS, pair, NUM, tab)[0]["mu"]
+        fd = (up - dn) / (2 * eps)
+        g = ders["mu"][j]
+        scale = np.abs(fd).max()
+        relevant = np.abs(fd) > 0.05 * scale
+        worst[k] = float((np.abs(g - fd)[relevant] / np.abs(fd)[relevant]).max())
+        worst_norm[k] = float(np.abs(g - fd).max() / scale)
+        print(k, "relative error per speed:", np.array2string(np.abs(g - fd) / np.abs(fd), precision=1))
+    print("max relative error of d mu / d ln field:", worst, "; max-norm relative:", worst_norm)
+    assert all(e < 1e-4 for e in worst.values()), worst
+    assert all(e < 1e-5 for e in worst_norm.values()), worst_norm
+
+
+@pytest.mark.slow
+def test_reverse_mode_equals_forward_mode(tab, truth_curve):
+    """jax.grad (reverse mode, through ej.grad) of Σμ over the path equals the forward-mode derivatives."""
+    path, idx = stribeck_path(SPEEDS)
+    names = ("tau_contact", "viscosity", "h_rms", "youngs_modulus", "radius", "load")
+    with single_thread_blas():
+        g = ej.grad(lambda c: jnp.sum(ej.stribeck(c, jnp.asarray(path), numerics=NUM, tables=tab).mu[idx]), TRUTH,
+                    names)
+    for pair in (names[:2], names[2:4], names[4:]):
+        _, ders = stribeck_jvp(TRUTH, SPEEDS, pair, NUM, tab)
+        for j, k in enumerate(pair):
+            fwd = float(np.sum(ders["mu"][j])) / float(getattr(TRUTH, k))  # d/d ln x → d/dx
+            assert float(g[k]) == pytest.approx(fwd, rel=1e-8), k
+
+
+def test_vmap_over_cases_equals_loop(tab, truth_curve):
+    """jax.vmap of ej.stribeck over a batch of cases (numeric fields only) equals solving them one by one."""
+    path, idx = stribeck_path(SPEEDS)
+    cases = [TRUTH.replace(name=""), TRUTH.replace(tau_contact=2e6, h_rms=1.5e-6, name=""),
+             TRUTH.replace(viscosity=0.2, youngs_modulus=5e6, name="")]
+    batch = jax.tree_util.tree_map(lambda *xs: jnp.stack([jnp.asarray(x, dtype=jnp.float64) for x in xs]), *cases)
+    with single_thread_blas():  # small LUs: multi-threaded OpenBLAS spins on a busy CPU (measured 80× slower)
+        mu_b = jax.vmap(lambda c: ej.stribeck(c, jnp.asarray(path), numerics=NUM, tables=tab).mu)(batch)
+    loop = [stribeck_jvp(c, SPEEDS, ("tau_contact", "h_rms"), NUM, tab)[0]["mu"] for c in cases]
+    for b, ref in zip(np.asarray(mu_b), loop):
+        np.testing.assert_allclose(b[idx], ref, rtol=1e-9, atol=0)
+
+
+# -- fitting --------------------------------------------------------------------------------------------------
+def _noisy(mu, seed=1, noise=0.02):
+    return mu * (1.0 + noise * np.random.default_rng(seed).standard_normal(mu.size))
+
+
+def test_recovery_from_2x_off_start(tab, truth_curve):
+    """Data from a known case with 2 % noise; the fit from a start 2× off in τ1 and h_rms recovers both within
+    3 %, with standard errors that cover the truth (|error| ≤ 2σ). (Calibration, measured over 24 noise seeds
+    with this set-up: std of error/σ = 1.05 for τ1 and 1.03 for h_rms; 92 % and 96 % within 2σ.)"""
+    data = StribeckData(speed=SPEEDS, mu=_noisy(truth_curve[0]["mu"]), name="synthetic")
+    start = TRUTH.replace(tau_contact=2e6, h_rms=2e-6)
+    res = ej.fit(start, data, ("tau_contact", "h_rms"), numerics=NUM, tables=tab, progress=False)
+    print(res.summary())
+    assert res.converged
+    assert res.loss < 1e-3 * res.loss_history[0] and np.all(np.diff(res.loss_history) <= 0)
+    for k in ("tau_contact", "h_rms"):
+        truth = float(getattr(TRUTH, k))
+        err = res.values[k] - truth
+        print(f"{k}: relative error {err / truth:+.3%}, standard error {res.std_errors[k] / truth:.3%}")
+        assert abs(err) < 0.03 * truth
+        assert abs(err) <= 2.0 * res.std_errors[k]
+        assert 0 < res.rel_std_errors[k] < 0.03
+    assert res.sigma == pytest.approx(0.02, rel=0.35)  # residual std ≈ the 2 % noise
+    assert res.case.tau_contact == res.values["tau_contact"]
+    d = res.to_dict()
+    json.dumps(d)
+    assert d["datasets"][0]["points"] == 30
+
+
+def test_two_datasets_with_weights(tab, truth_curve):
+    mu = truth_curve[0]["mu"]
+    a = StribeckData(speed=SPEEDS, mu=_noisy(mu, 1), name="a")
+    b = StribeckData(speed=SPEEDS, mu=_noisy(mu, 2), name="b")
+    res = ej.fit(TRUTH, [a, b], ("tau_contact", "h_rms"), weights=[1.0, 0.25], numerics=NUM, tables=tab,
+                 max_iter=1, progress=False)
+    assert [len(r) for r in res.residuals] == [30, 30]
+    np.testing.assert_allclose(res.residuals[1], 0.5 * (res.model[1] - b.mu) / b.mu, rtol=1e-12)
+    assert res.jacobian.shape == (60, 2)
+
+
+def test_optax_method_lowers_the_loss(tab, truth_curve):
+    data = StribeckData(speed=SPEEDS, mu=_noisy(truth_curve[0]["mu"]), name="synthetic")
+    res = ej.fit(TRUTH.replace(tau_contact=1.3e6), data, ("tau_contact", "h_rms"), method="optax", max_iter=6,
+                 numerics=NUM, tables=tab, progress=False)
+    assert res.method == "optax" and res.loss < 0.5 * res.loss_history[0]
+
+
+# -- design ---------------------------------------------------------------------------------------------------
+def test_design_improves_objective_and_honours_constraint(tab):
+    """Choose radius and h_rms within bounds to lower the peak Stribeck friction while keeping a minimum gap of
+    25 µm at full speed (1 m/s). The start (R = 2 mm, h_rms = 0.5 µm) violates the constraint; the unconstrained
+    optimum (R ≈ 5 mm: a larger cylinder raises the full-film friction) would too, so it ends active."""
+    start = TRUTH.replace(radius=2e-3, h_rms=0.5e-6)
+    limit = 25e-6
+    con = ej.Constraint("min_gap", speed=1.0, op=">=", limit=limit)
+    bounds = {"radius": (1e-3, 8e-3), "h_rms": (0.3e-6, 3e-6)}
+    res = ej.optimize_design(start, SPEEDS[-28:], ("radius", "h_rms"), bounds=bounds, constraints=[con],
+                             numerics=NUM, tables=tab, max_iter=20, progress=False)
+    print(res.summary())
+    assert not res.constraints_initial[0]["satisfied"]
+    assert res.constraints[0]["satisfied"] and res.constraints[0]["value"] >= limit * (1 - 1e-6)
+    assert res.constraints[0]["value"] < 1.02 * limit  # active at the optimum
+    assert res.objective < 0.8 * res.objective_initial and res.peak_mu < res.peak_mu_initial
+    for k, (lo, hi) in bounds.items():
+        assert lo * (1 - 1e-9) <= res.values[k] <= hi * (1 + 1e-9)
+    # the penalty formulation (L-BFGS-B) gets close to the same design
+    pen = ej.optimize_design(start, SPEEDS[-28:], ("radius", "h_rms"), bounds=bounds, constraints=[con],
+                             numerics=NUM, tables=tab, method="penalty", penalty=1e3, max_iter=20, progress=False)
+    print(pen.summary())
+    assert pen.objective < 0.8 * pen.objective_initial and pen.constraints[0]["margin"] > -0.02
+
+
+# -- command line ---------------------------------------------------------------------------------------------
+def test_cli_fit_writes_json_and_png(tmp_path, tab, truth_curve):
+    from ehl_jax.cli import main
+
+    out = tmp_path / "fit"
+    rc = main(["-q", "fit", str(example_path("stribeck")), "--case", "default", "--fit", "tau_contact,h_rms",
+               "--cells", "96", "--max-iter", "3", "--out", str(out)])
+    assert rc == 0
+    doc = json.loads((out / "fit.json").read_text())
+    assert set(doc["values"]) == {"tau_contact", "h_rms"} and doc["iterations"] <= 3
+    assert doc["loss_history"][-1] < doc["loss_history"][0]
+    assert (out / "fit.png").stat().st_size > 10_000 and (out / "case.json").exists()
+    # the example data were made with tau_contact = 1.5 MPa, h_rms = 1.3 µm (default grid)
+    assert doc["values"]["tau_contact"] == pytest.approx(1.5e6, rel=0.1)
+    assert doc["values"]["h_rms"] == pytest.approx(1.3e-6, rel=0.1)
+
+
+def test_cli_fit_bad_input(tmp_path, capsys):
+    from ehl_jax.cli import main
+
+    bad = tmp_path / "bad.csv"
+    bad.write_text("speed [m/s], mu [-]\n1, x\n")
+    assert main(["fit", str(bad), "--case", "default", "--out", str(tmp_path / "o")]) == 2
+    assert "line 2, column 2" in capsys.readouterr().err
+    good = example_path("stribeck")
+    assert main(["fit", str(good), "--case", "default", "--fit", "q1", "--out", str(tmp_path / "o")]) == 2
+    assert "table build" in capsys.readouterr().err
+
+
+# -- transient (slow: the differentiated transient steps compile for ~1.5 min) ---------------------------------
+RAMP = ej.Piecewise([0.0, 0.05], [0.0, 0.1])  # start-up from rest to 0.1 m/s in 50 ms
+T_END = 0.25
+
+
+@pytest.fixture(scope="module")
+def ramp_run(tab):
+    return ej.transient(TRUTH, RAMP, T_END, numerics=NUM, tables=tab, progress=False, error_check=False)
+
+
+@pytest.mark.slow
+def test_transient_metric_gradients_match_central_differences(tab, ramp_run):
+    """d(mean μ over the start-up)/d ln(field) by forward mode through every implicitly differentiated step, on
+    the fixed time grid and length scale of a first run, against central differences (relative step 1e-4)."""
+    import jax
+
+    tg, ell = ramp_run.time_grid, ramp_run.ell
+
+    def metric(case):
+        r = ej.transient(case, RAMP, T_END, numerics=NUM, tables=tab, time_grid=tg, length_scale=ell,
+                         progress=False, error_check=False)
+        return jnp.mean(jnp.asarray(r.mu))
+
+    eps, worst = 1e-4, {}
+    for k in ("tau_contact", "viscosity", "h_rms", "youngs_modulus", "radius", "load"):
+        x = float(getattr(TRUTH, k))
+        _, d = jax.jvp(lambda v, k=k: metric(TRUTH.replace(**{k: v})), (jnp.asarray(x),), (jnp.asarray(x),))
+        fd = (float(metric(TRUTH.replace(**{k: x * math.exp(eps)})))
+              - float(metric(TRUTH.replace(**{k: x * math.exp(-eps)})))) / (2 * eps)
+        worst[k] = abs(float(d) - fd) / abs(fd)
+    print("transient: relative error of d(mean mu)/d ln field:", worst)
+    assert all(e < 1e-4 for e in worst.values()), worst
+
+
+@pytest.mark.slow
+def test_recovery_from_ramp_startup_and_joint_fit(tab, ramp_run, truth_curve):
+    """A ramp start-up time series (2 % noise) fitted from 2× off in τ1 and h_rms: standard errors cover the
+    truth. Jointly with the 30-point Stribeck curve (weights 1 and 0.5): both within 3 % and covered."""
+    t = np.arange(0.0, T_END + 1e-12, 0.0025)
+    mu = np.interp(t, ramp_run.t, np.asarray(ramp_run.mu))
+    ramp = TimeSeriesData(time=t, speed=np.asarray(RAMP.v(t)), mu=_noisy(mu, 3), name="ramp")
+    curve = StribeckData(speed=SPEEDS, mu=_noisy(truth_curve[0]["mu"]), name="stribeck")
+    start = TRUTH.replace(tau_contact=2e6, h_rms=2e-6)
+    alone = ej.fit(start, ramp, ("tau_contact", "h_rms"), numerics=NUM, tables=tab, progress=False)
+    joint = ej.fit(start, [curve, ramp], ("tau_contact", "h_rms"), weights=[1.0, 0.5], numerics=NUM, tables=tab,
+                   progress=False)
+    for res, z in ((alone, 2.5), (joint, 2.0)):
+        print(res.summary())
+        assert res.converged
+        for k in ("tau_contact", "h_rms"):
+            truth = float(getattr(TRUTH, k))
+            err = res.values[k] - truth
+            print(f"  {k}: relative error {err / truth:+.3%}, standard error {res.std_errors[k] / truth:.3%}")
+            assert abs(err) <= z * res.std_errors[k]
+            if res is joint:
+                assert abs(err) < 0.03 * truth
+
+
+@pytest.mark.slow
+def test_design_breakloose_objective(tab):
+    """The breakloose peak of a ramp start-up as the design objective (forward mode through the transient run)."""
+    ramp = dict(kinematics=RAMP, t_end=0.1)
+    res = ej.optimize_design(TRUTH, SPEEDS[-28:], ("radius", "h_rms"),
+                             bounds={"radius": (2e-3, 8e-3), "h_rms": (0.5e-6, 3e-6)},
+                             constraints=[ej.Constraint("min_gap", speed=1.0, op=">=", limit=15e-6)],
+                             objective="breakloose", ramp=ramp, numerics=NUM, tables=tab, max_iter=4, progress=False)
+    print(res.summary())
+    assert res.objective < res.objective_initial and res.feasible
