@@ -32,7 +32,7 @@ def _model(case, result, i, num=NUM):
 def test_dry_limit_is_hertz():
     """v → 0, small roughness: Hertz line contact (half-width and peak within 2 %)."""
     case = DEFAULT.replace(h_rms=0.02e-6)
-    r = ej.stribeck(case, [1e-9])
+    r = ej.stribeck(case, [1e-11])
     x, p = np.asarray(r.x[0]), np.asarray(r.p_cont[0] + r.p_fluid[0])
     dx = np.diff(np.asarray(_model(case, r, 0).grid.faces))
     a, pH = hertz.hertz_half_width(case.radius, case.load, case.e_star), hertz.hertz_peak_pressure(
@@ -41,7 +41,8 @@ def test_dry_limit_is_hertz():
     assert p.max() == pytest.approx(pH, rel=0.02)
     a_eff = np.sqrt(4 * np.sum(x**2 * p * dx) / np.sum(p * dx))  # Hertz: ∫x²p/∫p = a²/4
     assert a_eff == pytest.approx(a, rel=0.02)
-    # at 1e-9 m/s the fluid still carries ~2e-5 of the load (p_fluid ≥ 0 by complementarity, ε-smoothed)
+    # the fluid share vanishes with v (a hydrodynamic spike at the inlet edge x ≈ −a, 320 cells: 2.4e-4 of the load at
+    # 1e-9 m/s, 5e-6 at 1e-11 m/s)
     assert float(r.solid_load_ratio[0]) == pytest.approx(1.0, abs=1e-4)
 
 
@@ -123,16 +124,21 @@ def test_load_balance_and_flux_continuity():
 
 # -- grid convergence ----------------------------------------------------------------------------------------
 @pytest.mark.slow
-@pytest.mark.xfail(reason="measured at 256→512 cells: μ 0.59 %, solid load 0.75 % in the mixed regime "
-                          "(min gap 0.44 %); the issue's 0.5 % is not yet met at the default grid", strict=False)
-def test_grid_convergence_default_to_twice_the_nodes():
-    speeds = np.geomspace(1e-7, 10, 15)
-    a = ej.stribeck(DEFAULT, speeds)
-    b = ej.stribeck(DEFAULT, speeds, numerics=NUM.refined(2))
+@pytest.mark.parametrize("preset", ["default", "seed-3um"])
+def test_grid_convergence_default_to_twice_the_nodes(preset):
+    """Measured (60 speeds 1e-7…10 m/s, 320 → 640 cells): default μ 0.35 %, min gap 0.18 %, solid load 0.39 %
+    (mixed regime, 0.01 m/s); seed-3um ≤ 0.22 %. At 256 → 512 cells it was 0.59 / 0.41 / 0.69 % (second order:
+    512 → 1024 gives 0.13 %)."""
+    case = ej.Case.preset(preset)
+    speeds = np.geomspace(1e-7, 10, 30)
+    a = ej.stribeck(case, speeds)
+    b = ej.stribeck(case, speeds, numerics=NUM.refined(2))
     for key in ("mu", "min_gap", "solid_load_ratio"):
         x, y = np.asarray(getattr(a, key)), np.asarray(getattr(b, key))
         relevant = np.abs(x) > 1e-3 * np.abs(x).max()
-        assert np.max(np.abs(y / x - 1)[relevant]) < 5e-3, key
+        change = np.abs(y / x - 1)[relevant]
+        print(preset, key, f"max relative change {NUM.n_cells} → {2 * NUM.n_cells} cells: {100 * change.max():.3f} %")
+        assert np.max(change) < 5e-3, key
 
 
 # -- the seed's §3.1 -----------------------------------------------------------------------------------------

@@ -101,43 +101,113 @@ class Model(eqx.Module):
         r_load = (jnp.sum(p0 * self.grid.dx) - c.load) / c.load
         return jnp.concatenate([r_gap, r_rey, r_load[None]])
 
-    def jacobian(self, y, v, tr: Transient | None = None):
-        """Dense Jacobian of :meth:`residual`, assembled from its structure: the elastic block is
-        diag + (2ℓ/(πE*h)) M diag(∂p0/∂y); the Reynolds rows are banded in (ln π, P) (half-bandwidth 1, or 2 with
-        second-order upwinding), obtained by (2b+1)-colour forward-mode products; the load row and the u0 column are explicit. Equals ``jax.jacfwd(residual)``
-        (tested) at a fraction of the cost."""
+    def _blocks(self, y, v, tr):
+        """The pieces of the Jacobian: gap-row diagonal dgap/h, ∂p_cont/∂ln π, the elastic factor k/h, the banded
+        Reynolds block ∂R/∂ln π (dense array, half-bandwidth b) and the three diagonals of ∂R/∂P (Poiseuille flux
+        couples only neighbouring cells; Q and the Couette flux depend on ln π alone)."""
         n, c = self.n, self.ct.case
         lp, P, lu = self.unpack(y)
         ones = jnp.ones_like(lp)
         _, dgap = jax.jvp(self.ct.gap_of, (lp,), (ones,))
-        pc, dpc = jax.jvp(self.ct.p_cont_of, (lp,), (ones,))
+        _, dpc = jax.jvp(self.ct.p_cont_of, (lp,), (ones,))
         h = c.h_rms
         k = 2.0 * self.grid.ell / (jnp.pi * c.e_star)
-        J_gl = jnp.diag(dgap / h) + (k / h) * self.M * dpc[None, :]
-        J_gp = (k * self.p_ref / h) * self.M
-        J_gu = -jnp.ones((n, 1))
-
         idx = jnp.arange(n)
 
-        b = 2 if self.num.couette == "upwind2" else 1  # half-bandwidth of the Reynolds rows
-        nc = 2 * b + 1
+        def colour_cols(fun, x0, b):
+            nc = 2 * b + 1
+            cols = jnp.stack([jax.jvp(fun, (x0,), ((idx % nc == m).astype(x0.dtype),))[1] for m in range(nc)])
+            # diagonal o (J[i, i+o]) for o = −b … b, each of length n (entries past the ends are zero)
+            return [jnp.where((idx + o >= 0) & (idx + o < n), cols[(idx + o) % nc, idx], 0.0) for o in range(-b, b + 1)]
 
-        def tri(fun, x0):
-            cols = [jax.jvp(fun, (x0,), ((idx % nc == m).astype(x0.dtype),))[1] for m in range(nc)]
-            cols = jnp.stack(cols)  # (nc, n): colour m, row i
-            out = jnp.zeros((n, n))
-            for k in range(-b, b + 1):
-                d = cols[(idx + k) % nc, idx]  # J[i, i+k]
-                out = out + (jnp.diag(d[: n - k], k) if k >= 0 else jnp.diag(d[-k:], k))
+        b = 2 if self.num.couette == "upwind2" else 1  # half-bandwidth of ∂R/∂ln π
+        dl = colour_cols(lambda a: self._reynolds_rows(a, P, lu, v, tr), lp, b)
+        J_rl = jnp.zeros((n, n))
+        for o, d in zip(range(-b, b + 1), dl):
+            J_rl = J_rl + (jnp.diag(d[: n - o], o) if o >= 0 else jnp.diag(d[-o:], o))
+        rp = colour_cols(lambda q: self._reynolds_rows(lp, q, lu, v, tr), P, 1)
+        return dict(dg=dgap / h, dpc=dpc, kh=k / h, J_rl=J_rl, dl=dl, rp=rp)
+
+    def jacobian(self, y, v, tr: Transient | None = None):
+        """Dense Jacobian of :meth:`residual`, assembled from its structure: the elastic block is
+        diag + (2ℓ/(πE*h)) M diag(∂p0/∂y); the Reynolds rows are banded in ln π (half-bandwidth 1, or 2 with
+        second-order upwinding) and tridiagonal in P, obtained by colour-grouped forward-mode products; the load row
+        and the u0 column are explicit. Equals ``jax.jacfwd(residual)`` (tested) at a fraction of the cost."""
+        n, c = self.n, self.ct.case
+        B = self._blocks(y, v, tr)
+        lo, di, up = B["rp"]
+        J_rp = jnp.diag(di) + jnp.diag(lo[1:], -1) + jnp.diag(up[:-1], 1)
+        J_gl = jnp.diag(B["dg"]) + B["kh"] * self.M * B["dpc"][None, :]
+        J_gp = (B["kh"] * self.p_ref) * self.M
+        dx = self.grid.dx
+        top = jnp.concatenate([J_gl, J_gp, -jnp.ones((n, 1))], axis=1)
+        mid = jnp.concatenate([B["J_rl"], J_rp, jnp.zeros((n, 1))], axis=1)
+        bot = jnp.concatenate([B["dpc"] * dx / c.load, self.p_ref * dx / c.load, jnp.zeros(1)])[None, :]
+        return jnp.concatenate([top, mid, bot], axis=0)
+
+    def linear_solver(self, v, tr: Transient | None = None):
+        """``(factor, solve)`` for Newton's linear systems J(y)·d = b, by the scheme of ``Numerics.linear_solver``.
+
+        "schur" (default): eliminate the fluid pressure through the Reynolds rows, whose ∂R/∂P block is
+        tridiagonal — dP = z − X·dln π with X = (∂R/∂P)⁻¹ ∂R/∂ln π, z = (∂R/∂P)⁻¹ b_R — leaving the (N+1)² system
+        diag(dgap/h) + (k/h) (M diag(∂p_c/∂ln π) − p_ref Y ∂R/∂ln π) in (ln π, u0), Y = M (∂R/∂P)⁻¹. One tridiagonal
+        solve with N right-hand sides, banded products and an (N+1)² LU instead of the (2N+1)² LU: 2–4× faster at
+        256–384 cells.
+        "dense": partial-pivoting LU of the whole Jacobian (the reference; more robust if ∂R/∂P is near singular).
+        """
+        n, c = self.n, self.ct.case
+        if self.num.linear_solver == "dense":
+            def factor(y):
+                return jax.scipy.linalg.lu_factor(self.jacobian(y, v, tr))
+
+            def solve(f, rhs):
+                return jax.scipy.linalg.lu_solve(f, rhs)
+
+            return factor, solve
+
+        dx, pr = self.grid.dx, self.p_ref
+
+        def tsolve(lo, di, up, rhs):  # (lower, diagonal, upper) with lo[i] = A[i, i−1], up[i] = A[i, i+1]
+            lo = jnp.concatenate([jnp.zeros(1), lo[1:]])
+            up = jnp.concatenate([up[:-1], jnp.zeros(1)])
+            return jax.lax.linalg.tridiagonal_solve(lo, di, up, rhs)
+
+        def band_mv(dl_diags, b_, x):  # J_rl @ x from its diagonals (J[i, i+o] = d_o[i])
+            out = jnp.zeros_like(x)
+            for o, d in zip(range(-b_, b_ + 1), dl_diags):
+                out = out + d * jnp.roll(x, -o, axis=0)  # entries past the ends have d = 0
             return out
 
-        J_rl = tri(lambda a: self._reynolds_rows(a, P, lu, v, tr), lp)
-        J_rp = tri(lambda b: self._reynolds_rows(lp, b, lu, v, tr), P)
-        dx = self.grid.dx
-        top = jnp.concatenate([J_gl, J_gp, J_gu], axis=1)
-        mid = jnp.concatenate([J_rl, J_rp, jnp.zeros((n, 1))], axis=1)
-        bot = jnp.concatenate([dpc * dx / c.load, self.p_ref * dx / c.load, jnp.zeros(1)])[None, :]
-        return jnp.concatenate([top, mid, bot], axis=0)
+        def band_rmul(Y, dl_diags, b_):  # Y @ J_rl: column j = Σ_o Y[:, j−o] d_o[j−o]
+            out = jnp.zeros_like(Y)
+            for o, d in zip(range(-b_, b_ + 1), dl_diags):
+                out = out + jnp.roll(Y * d[None, :], o, axis=1)
+            return out
+
+        b_ = 2 if self.num.couette == "upwind2" else 1
+
+        def factor(y):
+            B = self._blocks(y, v, tr)
+            lo, di, up = B["rp"]
+            # [Y, w] = [M, a_p] (∂R/∂P)⁻¹ by one transposed tridiagonal solve (N+1 right-hand sides)
+            ap = pr * dx / c.load
+            rhsT = jnp.concatenate([self.M.T, ap[:, None]], axis=1)
+            solT = tsolve(jnp.roll(up, 1), di, jnp.roll(lo, -1), rhsT)
+            Y, w = solT[:, :n].T, solT[:, n]
+            S = jnp.diag(B["dg"]) + B["kh"] * (self.M * B["dpc"][None, :] - pr * band_rmul(Y, B["dl"], b_))
+            row = B["dpc"] * dx / c.load - band_rmul(w[None, :], B["dl"], b_)[0]
+            R = jnp.block([[S, -jnp.ones((n, 1))], [row[None, :], jnp.zeros((1, 1))]])
+            return dict(lu=jax.scipy.linalg.lu_factor(R), Y=Y, w=w, rp=B["rp"], dl=B["dl"], kh=B["kh"])
+
+        def solve(f, rhs):
+            bg, br, bw = rhs[:n], rhs[n : 2 * n], rhs[2 * n]
+            red = jnp.concatenate([bg - (f["kh"] * pr) * (f["Y"] @ br), (bw - f["w"] @ br)[None]])
+            sol = jax.scipy.linalg.lu_solve(f["lu"], red)
+            dl, du = sol[:n], sol[n]
+            dP = tsolve(*f["rp"], (br - band_mv(f["dl"], b_, dl))[:, None])[:, 0]
+            return jnp.concatenate([dl, dP, du[None]])
+
+        return factor, solve
 
     def block_norms(self, r):
         """Max-norm of each residual block: gap, Reynolds, load."""

@@ -27,9 +27,10 @@ class NewtonStatus(NamedTuple):
 
 
 def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float, n_log: int,
-                 jac: Callable | None = None):
+                 jac: Callable | None = None, chord: int = 4, linsolve: tuple | None = None):
     """Solve F(y) = 0 from y0. ``n_log``: the first n_log entries are logarithms (step-limited); ``jac``: the
-    Jacobian function (default ``jax.jacfwd(F)``).
+    Jacobian function (default ``jax.jacfwd(F)``); ``linsolve``: ``(factor(y), solve(factors, b))`` for the
+    linear systems J(y)·d = b (default: LU of ``jac``, e.g. :meth:`Model.linear_solver`); ``chord``: most chord (simplified-Newton) steps per Jacobian.
 
     Damping is affine covariant (Deuflhard's natural monotonicity test): a trial y + t·Δy is accepted when the
     simplified Newton correction Δ̄ = −J⁻¹F(y + tΔy), computed with the same LU factors, satisfies
@@ -39,6 +40,10 @@ def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float,
     """
 
     jac_fn = jac if jac is not None else jax.jacfwd(F)
+    if linsolve is None:
+        factor, lsolve = (lambda y: jax.scipy.linalg.lu_factor(jac_fn(y))), jax.scipy.linalg.lu_solve
+    else:
+        factor, lsolve = linsolve
 
     def finite_norm(v):
         ok = jnp.all(jnp.isfinite(v))
@@ -51,9 +56,8 @@ def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float,
 
         def body(c):
             y, r, it, _ = c
-            J = jac_fn(y)
-            lu = jax.scipy.linalg.lu_factor(J)
-            dy = jax.scipy.linalg.lu_solve(lu, -r)
+            lu = factor(y)
+            dy = lsolve(lu, -r)
             dy = jnp.where(jnp.all(jnp.isfinite(dy)), dy, -r)  # singular Jacobian: fall back to a residual step
             # limit the change of ln p only where p matters: far from contact ln π is a linear proxy of the gap
             lg, dlg = y[:n_log], dy[:n_log]
@@ -64,7 +68,7 @@ def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float,
 
             def trial(t):
                 rt = F(y + t * dy)
-                return rt, finite_norm(jax.scipy.linalg.lu_solve(lu, -rt))
+                return rt, finite_norm(lsolve(lu, -rt))
 
             def ls_cond(s):
                 t, _, nbar, k = s
@@ -85,6 +89,26 @@ def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float,
             accept = accept | (jnp.all(jnp.isfinite(rt)) & (jnp.max(jnp.abs(rt)) <= tol))
             y_new = jnp.where(accept, y + t * dy, y)
             r_new = jnp.where(accept, rt, r)
+
+            # Chord steps (Shamanskii): after a full step in the contracting phase the simplified correction −J⁻¹F
+            # with the same LU factors is a cheap next iterate (one residual and one back-substitution instead of a
+            # Jacobian and a factorisation); taken while it contracts by at least ½ per step.
+            def ch_cond(s):
+                yc, rc, dprev, k, go = s
+                return go & (jnp.max(jnp.abs(rc)) > tol) & (k < chord)
+
+            def ch_body(s):
+                yc, rc, dprev, k, _ = s
+                d = lsolve(lu, -rc)
+                nd = finite_norm(d)
+                yt = yc + d
+                rt2 = F(yt)
+                ok = (nd <= 0.5 * dprev) & jnp.all(jnp.isfinite(rt2))
+                return (jnp.where(ok, yt, yc), jnp.where(ok, rt2, rc), jnp.where(ok, nd, dprev), k + 1, ok)
+
+            theta = nbar / jnp.maximum(ndy, 1e-300)  # Deuflhard's contraction estimate of the step just taken
+            go = accept & (t == 1.0) & (theta < 0.5) & (chord > 0)
+            y_new, r_new, _, _, _ = jax.lax.while_loop(ch_cond, ch_body, (y_new, r_new, ndy, jnp.asarray(0), go))
             return (y_new, r_new, it + 1, ~accept)
 
         r0 = F(y_init)

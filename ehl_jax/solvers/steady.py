@@ -34,7 +34,7 @@ def _is_traced(*trees) -> bool:
 def _solve(model: Model, v, guess):
     num = model.num
     return newton_solve(lambda y: model.residual(y, v), guess, tol=num.tol, max_iter=num.max_iter,
-                        max_dlog=num.max_dlog, n_log=num.n_cells, jac=lambda y: model.jacobian(y, v))
+                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=model.linear_solver(v))
 
 
 def _old_model(ct, ell, num):
@@ -182,7 +182,7 @@ def _pseudo_transient(case, tab, v, y_from, ell_from, num: Numerics):
         tr = Transient(gap_prev=model.fields(y)["gap"], out_prev=jnp.zeros(num.n_cells), dt=dt,
                        theta=jnp.asarray(1.0))
         y_new, st = newton_solve(lambda z: model.residual(z, v, tr), y, tol=num.tol, max_iter=num.max_iter,
-                                 max_dlog=num.max_dlog, n_log=num.n_cells, jac=lambda z: model.jacobian(z, v, tr))
+                                 max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=model.linear_solver(v, tr))
         good = st.converged & ok
         return (jnp.where(good, y_new, y), good), None
 
@@ -229,11 +229,16 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
     else:
         v_start = sp[0] if traced else jnp.asarray(min(abs(speeds_np[0]), 1e-9) * (1 if speeds_np[0] >= 0 else -1))
         y0, ell0 = _dry_start(case, tab, v_start, num)
-    obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
     if traced:
+        obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
         obs = eqx.error_if(obs, ~jnp.all(st.converged), "ehl_jax.stribeck: a steady Newton solve did not converge")
     else:
-        obs, ys, ells, st, res = _repair(case, tab, num, speeds_np, y0, ell0, obs, ys, ells, st, res)
+        from .transient import single_thread_blas  # small dense LUs: threads only spin (see there)
+
+        with single_thread_blas():
+            obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
+            obs, ys, ells, st, res = _repair(case, tab, num, speeds_np, y0, ell0, obs, ys, ells, st, res)
+            jax.block_until_ready((obs, ys))
     return StribeckResult(
         speed=speeds_np if speeds_np is not None else sp, iterations=st.iterations, residuals=res, states=ys,
         ell=ells, numerics=num, **{k: obs[k] for k in (*SCALARS, *FIELDS)},

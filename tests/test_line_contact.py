@@ -1,0 +1,68 @@
+"""The line-contact residual's structured Jacobian and the Schur-complement linear solver (issue 3), checked against
+forward-mode autodiff and a dense LU on perturbed states of a small grid, for every Couette scheme, both sliding
+directions and v = 0, steady and transient (θ-method) rows."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ehl_jax as ej
+from ehl_jax.line_contact.model import Model, Transient
+from ehl_jax.tabulate import CaseTables, table_for
+
+CASE = ej.Case.preset("default")
+
+
+def _states(model, rng):
+    """The rough-Hertz start, and the same with a film: positive fluid pressure in the centre, random perturbations."""
+    y0 = model.dry_guess()
+    n = model.n
+    P = jnp.asarray(0.3 * np.exp(-(np.asarray(model.grid.x) / float(model.grid.ell)) ** 2))
+    y1 = y0.at[n : 2 * n].set(P) + 0.05 * jnp.asarray(rng.standard_normal(y0.size))
+    return y0, y1
+
+
+CONFIGS = [("upwind2", 2e-3, False), ("upwind2", -2e-3, True), ("upwind2", 0.0, True), ("upwind", -2e-3, False),
+           ("central", 2e-3, False)]
+
+
+def test_structured_jacobian_and_schur_solve():
+    rng = np.random.default_rng(1)
+    ct = CaseTables(table_for(CASE), CASE.replace(name=""))
+    for couette, v, transient in CONFIGS:
+        models = [Model.build(ct, v, ej.Numerics(n_cells=40, couette=couette, linear_solver=s))
+                  for s in ("schur", "dense")]
+        model = models[0]
+
+        @jax.jit
+        def check(y, b):
+            tr = None
+            if transient:
+                tr = Transient(gap_prev=1.02 * model.fields(y)["gap"], out_prev=jnp.zeros(model.n),
+                               dt=jnp.asarray(1e-3), theta=jnp.asarray(0.5))
+            J_ad = jax.jacfwd(lambda z: model.residual(z, v, tr))(y)
+            xs = [solve(factor(y), b) for factor, solve in (m.linear_solver(v, tr) for m in models)]
+            return J_ad, model.jacobian(y, v, tr), jnp.linalg.solve(J_ad, b), xs
+
+        for y in _states(model, rng):
+            J_ad, J, x_ref, xs = check(y, jnp.asarray(rng.standard_normal(y.size)))
+            where = (couette, v, transient)
+            assert float(jnp.max(jnp.abs(J - J_ad))) <= 1e-12 * float(jnp.max(jnp.abs(J_ad))), where
+            for name, x in zip(("schur", "dense"), xs):
+                assert float(jnp.linalg.norm(x - x_ref)) <= 1e-9 * float(jnp.linalg.norm(x_ref)), (name, *where)
+
+
+@pytest.mark.slow
+def test_stribeck_schur_equals_dense():
+    speeds = np.geomspace(1e-6, 1.0, 8)
+    num = ej.Numerics(n_cells=96)
+    a = ej.stribeck(CASE, speeds, numerics=num)
+    b = ej.stribeck(CASE, speeds, numerics=ej.Numerics(n_cells=96, linear_solver="dense"))
+    np.testing.assert_allclose(np.asarray(a.mu), np.asarray(b.mu), rtol=1e-9)
+    np.testing.assert_allclose(np.asarray(a.min_gap), np.asarray(b.min_gap), rtol=1e-9)
+
+
+def test_numerics_rejects_unknown_options():
+    with pytest.raises(ValueError, match="linear_solver"):
+        ej.Numerics(linear_solver="qr")
