@@ -16,9 +16,10 @@ Example (the seal-design notebook)::
 Objective (``objective=``): ``"peak_mu"`` — a smooth maximum of μ over the speeds, (Σ μᵢᵏ)^{1/k} with k =
 ``sharpness`` (32: within 10 % of the true peak for 20 speeds, and differentiable where the peak jumps between
 speeds), so it captures the boundary plateau and the mixed-regime peak alike; ``"mean_mu"`` — the mean of μ over the
-(log-spaced) speeds; ``"breakloose"`` — the smooth peak of μ(t) of a ramp start-up from rest (a plain transient run and
-one differentiated run per parameter per evaluation; needs ``ramp=``), or any JAX-traceable callable of the dict of steady observables over the speeds
-(:data:`ehl_jax.fitting.fit.OUTPUTS`, each an array over ``speeds``).
+(log-spaced) speeds; ``"breakloose"`` — the smooth peak of μ(t) of a ramp start-up from rest, sampled at uniform
+times (a plain transient run and one forward-mode differentiated run per evaluation; needs ``ramp=``); or any
+JAX-traceable callable of the dict of steady observables over the speeds (:data:`ehl_jax.fitting.fit.OUTPUTS`,
+each an array over ``speeds``).
 
 Constraints: :class:`Constraint` (quantity at a speed, ``">="`` or ``"<="`` a limit) — imposed exactly by SLSQP
 (``method="slsqp"``, the default) or as a quadratic penalty with L-BFGS-B (``method="penalty"``). Design variables
@@ -86,7 +87,8 @@ class DesignResult:
     """Outcome of :func:`optimize_design`. ``values``/``initial``: dicts name → SI value; ``objective`` and
     ``objective_initial``; ``peak_mu``/``peak_mu_initial``: the true max of μ over the speeds; ``constraints``:
     list of dicts (description, value, limit, satisfied); ``curves``/``curves_initial``: the steady observables over
-    ``speeds``; ``history``: objective of each accepted evaluation; ``case``: the designed Case."""
+    ``speeds``; ``history``: objective of each accepted evaluation; ``case``: the designed Case; ``extra``: for
+    ``objective="breakloose"``, the true max |μ(t)| of the start-up (``breakloose_peak``, ``breakloose_peak_initial``)."""
 
     params: tuple
     values: dict
@@ -119,6 +121,9 @@ class DesignResult:
                  f"evaluations, {self.seconds:.1f} s",
                  f"  objective {self.objective_initial:.5g} -> {self.objective:.5g}; peak mu "
                  f"{self.peak_mu_initial:.4f} -> {self.peak_mu:.4f}"]
+        if "breakloose_peak" in self.extra:
+            lines.append(f"  breakloose peak mu of the start-up {self.extra['breakloose_peak_initial']:.4f} -> "
+                         f"{self.extra['breakloose_peak']:.4f}")
         for k in self.params:
             lines.append(f"  {k:>15s}: {self.initial[k]:.5g} -> {self.values[k]:.5g} {FIELDS[k][0]}")
         for c0, c in zip(self.constraints_initial, self.constraints):
@@ -136,7 +141,7 @@ class DesignResult:
             "curves_initial": {k: np.asarray(v).tolist() for k, v in self.curves_initial.items()},
             "history": self.history, "success": self.success, "message": self.message,
             "iterations": self.iterations, "evaluations": self.evaluations, "method": self.method,
-            "seconds": self.seconds,
+            "seconds": self.seconds, **self.extra,
         }
 
 
@@ -204,8 +209,9 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
         c = to_case(z)
         try:
             vals, ders = stribeck_jvp(c, all_speeds, params, num, tab)
+            peak_t = None
             if breakloose:
-                f, g = _breakloose(c, params, num, tab, ramp, sharpness)
+                f, g, peak_t = _breakloose(c, params, num, tab, ramp, sharpness)
             else:
                 o = {k: jnp.asarray(vals[k][:n]) for k in OUTPUTS}
                 f, go = jax.value_and_grad(obj_fn)(o)
@@ -217,7 +223,7 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
                 dq = np.asarray(ders[con.quantity][:, n + i])
                 sgn = 1.0 if con.op == ">=" else -1.0
                 cons.append((con.margin(q), sgn * dq / max(q, 1e-300), q))
-            out = (f, np.asarray(g, dtype=float), cons, {k: v[:n] for k, v in vals.items()})
+            out = (f, np.asarray(g, dtype=float), cons, {k: v[:n] for k, v in vals.items()}, peak_t)
         except ConvergenceError:
             out = None
         cache[key] = out
@@ -303,13 +309,21 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
         curves_initial={k: np.asarray(v) for k, v in first[3].items()}, history=history, case=designed,
         success=bool(res.success), message=str(res.message), iterations=int(getattr(res, "nit", 0)),
         evaluations=n_eval[0], method=method, seconds=time.perf_counter() - t_start,
+        extra=({"breakloose_peak": final[4], "breakloose_peak_initial": first[4]} if breakloose else {}),
     )
 
 
+#: μ(t) of the breakloose objective is sampled at this many uniform times (linear interpolation of the run): the
+#: smooth peak then does not depend on how many nodes the adaptive time grid of each evaluation has, nor on where
+#: it clusters them
+BREAKLOOSE_SAMPLES = 400
+
+
 def _breakloose(case, params, num, tab, ramp, sharpness):
-    """Smooth peak of μ(t) of a start-up from rest and its gradient (d/d ln field): a plain (adaptive) run of
-    :func:`ehl_jax.transient` fixes the time grid and length scale, then one forward-mode ``jax.jvp`` per
-    parameter differentiates every implicitly solved step on that grid."""
+    """Smooth peak of μ(t) of a start-up from rest (sampled at :data:`BREAKLOOSE_SAMPLES` + 1 uniform times), its
+    gradient (d/d ln field) and the true max |μ| of the run: a plain (adaptive) run of :func:`ehl_jax.transient`
+    fixes the time grid and length scale, then one forward-mode run (``jax.jvp``, a tangent per parameter)
+    differentiates every implicitly solved step on that grid."""
     import ehl_jax
 
     kin, t_end = ramp["kinematics"], float(ramp["t_end"])
@@ -318,16 +332,14 @@ def _breakloose(case, params, num, tab, ramp, sharpness):
     tg, ell = np.asarray(r0.time_grid), float(r0.ell)
     opts.pop("adapt", None)
     base = jnp.asarray([float(getattr(case, k)) for k in params])
+    ts = jnp.linspace(0.0, t_end, BREAKLOOSE_SAMPLES + 1)
 
     def f(x):
         c = case.replace(**{k: x[j] for j, k in enumerate(params)})
         r = ehl_jax.transient(c, kin, t_end, numerics=num, tables=tab, time_grid=tg, length_scale=ell,
                               error_check=False, progress=False, **opts)
-        return smooth_peak(jnp.asarray(r.mu), sharpness)
+        return smooth_peak(jnp.interp(ts, jnp.asarray(r.t), jnp.asarray(r.mu)), sharpness)
 
-    g = []
-    v = None
-    for j in range(len(params)):
-        v, d = jax.jvp(f, (base,), (base * jnp.eye(len(params))[j],))
-        g.append(float(d))
-    return float(v), np.asarray(g)
+    # all tangents (d/d ln field) in one differentiated run; the primal is not batched
+    v, g = jax.vmap(lambda t: jax.jvp(f, (base,), (t,)), out_axes=(None, 0))(base * jnp.eye(len(params)))
+    return float(v), np.asarray(g, dtype=float), float(np.max(np.abs(np.asarray(r0.mu))))

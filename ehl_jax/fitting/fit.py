@@ -59,7 +59,8 @@ def check_params(params: Sequence[str]) -> tuple[str, ...]:
             raise ParameterError(
                 k, "<fitted>", FIELDS[k][0],
                 f"one of {', '.join(DIFF_FIELDS)}",
-                f"{k} enters only through the table build (numpy), which is not differentiated; fit it by "
+                f"{k} is not differentiable: it enters only through the table build (numpy), which is not "
+                "differentiated; fit it by "
                 "scanning values with a table rebuild each, or fit the other fields")
         if k not in DIFF_FIELDS:
             raise ParameterError("params", k, "", f"numeric Case fields {', '.join(DIFF_FIELDS)}")
@@ -182,9 +183,12 @@ class _TransientModel:
     """μ(t) of a time-series data set at its times, and its derivatives, through :func:`ehl_jax.transient`.
 
     The time grid and the spatial length scale are built by a plain (adaptive) run and then held fixed for the
-    differentiated runs (forward mode, one ``jax.jvp`` per parameter); they are rebuilt when the parameters have
-    moved by more than ``regrid`` (in ln value) since, so the grid follows the fit without making the misfit
-    jump at every step."""
+    differentiated run (forward mode: one run carrying a tangent per parameter); they are rebuilt when the
+    parameters have moved by more than ``regrid`` (in ln value) since, so the grid follows the fit without making
+    the misfit jump at every step."""
+
+    #: one run carrying every tangent (jax.vmap over jax.jvp) rather than one jax.jvp run per parameter
+    batch_tangents = True
 
     def __init__(self, data: TimeSeriesData, numerics, tables, options, regrid: float = 0.1):
         import ehl_jax
@@ -222,15 +226,20 @@ class _TransientModel:
                                   time_grid=tg, length_scale=ell, error_check=False, progress=False, **opts)
             return jnp.interp(t_data, jnp.asarray(r.t), jnp.asarray(r.mu))
 
-        T = _tangents(case, params)
-        outs = [jax.jvp(f, (base,), (jnp.asarray(t),)) for t in T]
+        T = jnp.asarray(_tangents(case, params))
+        if self.batch_tangents:
+            # all tangents in one run: the transient's Python-level stepping sees concrete primals, only the
+            # tangents are batched (measured on the 101-point ramp: the same numbers to 1e-13, 1.9 s vs 2.8 s)
+            y, dy = jax.vmap(lambda t: jax.jvp(f, (base,), (t,)), out_axes=(None, 0))(T)
+            return np.asarray(y), np.asarray(dy)
+        outs = [jax.jvp(f, (base,), (t,)) for t in T]
         return np.asarray(outs[0][0]), np.stack([np.asarray(o[1]) for o in outs])
 
 
 def timeseries_jvp(case, data: TimeSeriesData, params: Sequence[str], numerics: Numerics | None = None,
                    tables=None, transient_options: dict | None = None):
     """μ at the data times of a time series (:func:`ehl_jax.transient` driven by ``data.kinematics()``) and its
-    derivatives (len(params), n) with respect to ln(field) (forward mode, one ``jax.jvp`` per parameter)."""
+    derivatives (len(params), n) with respect to ln(field) (forward mode, all tangents in one run)."""
     params = check_params(params)
     tab = _table(case, tables)
     return _TransientModel(data, numerics or Numerics(), tab, transient_options)(_anonymous(case), params)
