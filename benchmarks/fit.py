@@ -63,11 +63,17 @@ def bench_stribeck(num, tab):
     ej.value_and_grad(loss, truth, PARAMS)
     rev_compile = time.perf_counter() - t0
     rev, _ = _best(lambda: ej.value_and_grad(loss, truth, PARAMS)[1]["h_rms"])
+    # the same gradient compiled as a whole (jit=True): the backward pass is not dispatched op by op
+    t0 = time.perf_counter()
+    ej.value_and_grad(loss, truth, PARAMS, jit=True)
+    rev_jit_compile = time.perf_counter() - t0
+    rev_jit, _ = _best(lambda: ej.value_and_grad(loss, truth, PARAMS, jit=True)[1]["h_rms"])
     err = {k: res.values[k] / float(getattr(truth, k)) - 1 for k in PARAMS}
     return dict(kind="stribeck", points=30, path=int(path.size), compile_s=compile_s, fit_s=res.seconds,
                 iterations=res.iterations, evaluations=res.evaluations, forward_s=fwd, jacobian_s=jac,
                 jacobian_over_forward=jac / fwd, reverse_grad_s=rev, reverse_over_forward=rev / fwd,
-                reverse_compile_s=rev_compile, rel_error=err,
+                reverse_compile_s=rev_compile, reverse_jit_s=rev_jit, reverse_jit_over_forward=rev_jit / fwd,
+                reverse_jit_compile_s=rev_jit_compile, rel_error=err,
                 rel_std_error={k: res.rel_std_errors[k] for k in PARAMS})
 
 
@@ -132,16 +138,19 @@ def main():
     print(f"machine: {m['cpu']}, {m['cores']} cores, jax {m['jax']} ({m['backend']}); grid {num.n_cells} cells, "
           f"domain ±{num.domain}ℓ; default preset, fit (tau_contact, h_rms) from 2x off, 2 % noise, LM")
     hdr = (f"{'data':>14} {'pts':>4} {'compile s':>9} {'fit s':>6} {'iters':>5} {'evals':>5} {'fwd s':>6} "
-           f"{'jac s':>6} {'jac/fwd':>7} {'rev s':>6} {'rev/fwd':>7}  errors (tau, h)")
+           f"{'jac s':>6} {'jac/fwd':>7} {'rev s':>6} {'rev/fwd':>7} {'rev jit/fwd':>11}  errors (tau, h)")
     print(hdr)
     for r in rows:
         e = r["rel_error"]
+        rj = f"{r['reverse_jit_over_forward']:>11.2f}" if "reverse_jit_over_forward" in r else f"{'-':>11}"
         print(f"{r['kind']:>14} {r['points']:>4} {r['compile_s']:>9.1f} {r['fit_s']:>6.1f} {r['iterations']:>5} "
               f"{r['evaluations']:>5} {r['forward_s']:>6.2f} {r['jacobian_s']:>6.2f} {r['jacobian_over_forward']:>7.2f} "
-              f"{r['reverse_grad_s']:>6.2f} {r['reverse_over_forward']:>7.2f}  "
+              f"{r['reverse_grad_s']:>6.2f} {r['reverse_over_forward']:>7.2f} {rj}  "
               f"{e['tau_contact']:+.2%}, {e['h_rms']:+.2%}")
-    print("fit s includes the first (compiling) evaluation only when 'compile s' is 0; jac = forward-mode Jacobian "
-          "of all residuals (2 tangents) incl. its primal; rev = reverse-mode gradient of the loss")
+    print("compile s: the first differentiated evaluation (JIT compile), excluded from fit s; jac = forward-mode "
+          "Jacobian of all residuals (2 tangents in one run) incl. its primal; rev = reverse-mode gradient of the "
+          "loss by ej.value_and_grad; rev jit = the same with jit=True (compiled as a whole; Stribeck only: "
+          "ej.transient steps in Python)")
     load = os.getloadavg()
     print(f"load average during the run: {load[0]:.1f} (1 min), {load[2]:.1f} (15 min) on {os.cpu_count()} cores")
     write_json(a.out, {"machine": m, "cells": num.n_cells, "rows": rows, "loadavg": load})
