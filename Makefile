@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow test-all bench clean
+.PHONY: demo test test-slow test-all bench figures clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -29,6 +29,10 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/tables.py
 	$(BIN)/python benchmarks/stribeck.py
+
+# the figure of every seed transient preset (Figs. 7-12, 16) into out/ (tens of minutes on 2 cores)
+figures: $(STAMP)
+	$(BIN)/python benchmarks/paper_figures.py --out out
 
 clean:
 	rm -rf $(VENV) out .cache

@@ -15,7 +15,8 @@ main case, ``DIR/stribeck_<name>.csv`` for each compared case, ``DIR/stribeck.pn
 ``case.json`` last (an old one is removed first), so a directory with a ``case.json`` holds a complete set.
 ``transient`` writes ``DIR/transient.csv`` (columns :data:`TRANSIENT_COLUMNS`), ``DIR/fields.npz`` (field
 snapshots), ``DIR/transient.png`` (v, μ, solid load, contact area, min gap against t) and, for accelerate–decelerate
-kinematics, ``DIR/transient_stribeck.png`` (μ and min gap against log|v| over the steady Stribeck curve).
+kinematics, ``DIR/transient_stribeck.png`` (μ and min gap against log|v| over the steady Stribeck curve, or a
+quasi-steady run where the steady solver does not converge — the IFAS presets).
 
 Exit status: 0 success; 2 bad input (unknown preset, bad case file, invalid parameter, bad option), reported on one
 line as ``ehl-jax: error: <message>``; 3 a solve did not converge (one line, nothing written); 1 a file-system
@@ -442,13 +443,49 @@ def compute_transient(case, kin, t_end, numerics, say: Progress, method: str = "
     return r
 
 
-def _steady_overlay(case, kin, numerics, say: Progress):
-    """Steady Stribeck curve over the speed range of an accelerate–decelerate run (None if it fails)."""
+#: acceleration of the quasi-steady overlay run, per m/s of v_max (m/s²): a run 0 → v_max in 10⁴ s
+QUASI_STEADY_ACCELERATION = 1e-4
+
+
+class QuasiSteadyCurve:
+    """The accelerating half of a very slow accelerate run (a = QUASI_STEADY_ACCELERATION·v_max) as a stand-in for
+    the steady Stribeck curve where the steady solver does not converge (``speed``, ``mu``, ``min_gap``, ``label``)."""
+
+    def __init__(self, result, acceleration):
+        k = int(np.argmax(np.abs(np.asarray(result.speed))))
+        keep = slice(1, k + 1)
+        self.speed = np.asarray(result.speed, dtype=float)[keep]
+        self.mu = np.asarray(result.mu, dtype=float)[keep]
+        self.min_gap = np.asarray(result.min_gap, dtype=float)[keep]
+        self.acceleration = float(acceleration)
+        self.label = f"quasi-steady (a = {acceleration:.2g} m/s$^2$)"
+
+
+def quasi_steady_curve(case, kin, numerics, say: Progress):
+    """:class:`QuasiSteadyCurve` for an accelerate–decelerate run ``kin`` (same v_max, hence the same fixed grid)."""
+    from .kinematics import AccelDecel
+    from .solvers.transient import transient
+
     vmax = abs(float(np.asarray(kin.v_max)))
-    speeds = np.geomspace(vmax * 1e-5, vmax, 26)
-    say(f"steady Stribeck curve for the overlay: {speeds.size} speeds {speeds[0]:.3g} ... {speeds[-1]:.3g} m/s ...")
+    a = QUASI_STEADY_ACCELERATION * vmax
+    say(f"quasi-steady curve for the overlay: accelerate to {vmax:g} m/s at a = {a:.2g} m/s^2 ...")
+    r = transient(case, AccelDecel(a, vmax), vmax / a, numerics=numerics, error_check=False, progress=False)
+    return QuasiSteadyCurve(r, a)
+
+
+def _steady_overlay(case, kin, numerics, say: Progress, mode: str = "steady"):
+    """Steady Stribeck curve over the speed range of an accelerate–decelerate run; where the steady solver fails
+    (or ``mode`` is "quasi-steady") a quasi-steady run (:func:`quasi_steady_curve`); None if that fails too."""
+    if mode == "steady":
+        vmax = abs(float(np.asarray(kin.v_max)))
+        speeds = np.geomspace(vmax * 1e-5, vmax, 26)
+        say(f"steady Stribeck curve for the overlay: {speeds.size} speeds {speeds[0]:.3g} ... {speeds[-1]:.3g} m/s ...")
+        try:
+            return _solve_stribeck(case, speeds, numerics)
+        except ConvergenceError as e:
+            say(f"warning: steady overlay failed ({_one_line(e)}); using a quasi-steady run instead")
     try:
-        return _solve_stribeck(case, speeds, numerics)
+        return quasi_steady_curve(case, kin, numerics, say)
     except ConvergenceError as e:
         say(f"warning: steady overlay skipped ({_one_line(e)})")
         return None
@@ -519,7 +556,8 @@ def cmd_transient(args: argparse.Namespace) -> int:
                                window=window, progress=not args.quiet)
     from .kinematics import AccelDecel
 
-    steady = _steady_overlay(case, kin, num, say) if isinstance(kin, AccelDecel) else None
+    mode = preset.overlay if (preset is not None and kin is preset.kinematics) else "steady"
+    steady = _steady_overlay(case, kin, num, say, mode) if isinstance(kin, AccelDecel) else None
     _start_outputs(out)
     files = write_transient_outputs(out, case, result, say, window=window, steady=steady)
     extra = transient_record(result, t_end, args.method, args.dt_scale)

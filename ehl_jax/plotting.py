@@ -186,11 +186,12 @@ def plot_transient(results: Sequence[tuple[str, object]], path, window=None, tit
                      label=f"{label} (contact)")
         axes[2].plot(t, np.asarray(r.solid_load_ratio, dtype=float)[m], color=c, label=label)
         axes[3].plot(t, np.asarray(r.contact_area_ratio, dtype=float)[m], color=c, label=label)
-        axes[4].semilogy(t, _positive(np.asarray(r.min_gap, dtype=float)[m] * 1e6), color=c, label=label)
+        axes[4].semilogy(t, np.maximum(np.asarray(r.min_gap, dtype=float)[m] * 1e6, GAP_PLOT_FLOOR_UM), color=c,
+                         label=label)
     labels = [("(a) sliding speed", r"$v$ (m/s)"), ("(b) friction coefficient (dashed: contact part)", r"$\mu$"),
               ("(c) load carried by solid contact", "solid load ratio"), ("(d) relative contact area",
                                                                          "contact area ratio"),
-              ("(e) minimum separation", r"min $\bar u$ ($\mu$m)")]
+              ("(e) minimum separation", rf"min $\bar u$ ($\mu$m; floored at {GAP_PLOT_FLOOR_UM:g})")]
     for ax, (ttl, yl) in zip(axes, labels):
         ax.set_title(ttl, fontsize="medium", loc="left")
         ax.set_ylabel(yl)
@@ -220,6 +221,11 @@ def _arrows(ax, x, y, color, n=4):
                     arrowprops=dict(arrowstyle="-|>", color=color, lw=1.2, mutation_scale=16))
 
 
+#: lower end of the minimum-gap axis of :func:`plot_transient_stribeck` (µm): in percolated full contact the mean
+#: gap falls to ~1e-60 m, which would stretch a log axis over 50 decades
+GAP_PLOT_FLOOR_UM = 1e-4
+
+
 def plot_transient_stribeck(results: Sequence[tuple[str, object]], path, steady=None, title: str | None = None):
     """Accelerate–decelerate runs against log10|v| (the seed's Figs. 10–12): (a) μ, (b) minimum gap (µm, log
     axis); acceleration solid, deceleration dashed, arrows in the time direction, and the steady Stribeck curve
@@ -229,14 +235,15 @@ def plot_transient_stribeck(results: Sequence[tuple[str, object]], path, steady=
     ax_mu, ax_gap = fig.subplots(1, 2)
     if steady is not None:
         sv = np.abs(np.asarray(steady.speed, dtype=float))
-        ax_mu.plot(np.log10(sv), np.asarray(steady.mu, dtype=float), color="k", lw=3, label="steady (Stribeck)")
-        ax_gap.semilogy(np.log10(sv), _positive(np.asarray(steady.min_gap, dtype=float) * 1e6), color="k", lw=3,
-                        label="steady (Stribeck)")
+        lab = getattr(steady, "label", "steady (Stribeck)")  # a quasi-steady stand-in carries its own label
+        ax_mu.plot(np.log10(sv), np.asarray(steady.mu, dtype=float), color="k", lw=3, label=lab)
+        ax_gap.semilogy(np.log10(sv), np.maximum(np.asarray(steady.min_gap, dtype=float) * 1e6, GAP_PLOT_FLOOR_UM),
+                        color="k", lw=3, label=lab)
     for i, (label, r) in enumerate(results):
         c = f"C{i}"
         v = np.abs(np.asarray(r.speed, dtype=float))
         mu = np.asarray(r.mu, dtype=float)
-        g = np.asarray(r.min_gap, dtype=float) * 1e6
+        g = np.maximum(np.asarray(r.min_gap, dtype=float) * 1e6, GAP_PLOT_FLOOR_UM)  # percolated: ū ~ 1e-60 m
         k_peak = int(np.argmax(v))
         x = np.where(v > 0, np.log10(np.where(v > 0, v, 1.0)), np.nan)
         for part, ls, suffix in ((slice(0, k_peak + 1), "-", "accelerating"), (slice(k_peak, None), "--",
@@ -249,7 +256,7 @@ def plot_transient_stribeck(results: Sequence[tuple[str, object]], path, steady=
     ax_mu.set_ylabel(r"friction coefficient $\mu$")
     ax_mu.set_title("(a) friction; arrows: time direction")
     ax_gap.set_xlabel(r"$\log_{10}|v|$ (m/s)")
-    ax_gap.set_ylabel(r"minimum gap ($\mu$m)")
+    ax_gap.set_ylabel(rf"minimum gap ($\mu$m; floored at {GAP_PLOT_FLOOR_UM:g})")
     ax_gap.set_title("(b) minimum separation")
     for ax in (ax_mu, ax_gap):
         ax.grid(True, which="both", alpha=0.3)

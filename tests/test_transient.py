@@ -162,8 +162,9 @@ def test_mass_is_conserved_without_cavitation(squeeze_run):
     assert np.max(np.abs(dV)) > 0
     defect = np.abs(dV - flux) / np.max(np.abs(dV))
     # round-off level set by the Newton tolerance (1e-9) and the Fischer–Burmeister smoothing p·R = ε² in the
-    # nearly pressure-free far field; largest in the first steps from the pressure-free initial film
-    assert defect.max() < 1e-6, defect.max()
+    # nearly pressure-free far field; largest in the first steps from the pressure-free initial film (measured
+    # 5.7e-7 with full Newton steps, 2.1e-6 with chord steps, which stop just under the tolerance)
+    assert defect.max() < 5e-6, defect.max()
     assert np.median(defect) < 1e-7
 
 
@@ -287,6 +288,182 @@ def test_fig8_smoother_surface_gives_higher_narrower_ramp_peak():
     (p1, w1), (p3, w3) = peak_and_width(smooth), peak_and_width(rough)
     assert p1 > p3, (p1, p3)
     assert w1 < w3, (w1, w3)
+
+
+@pytest.mark.slow  # the "moving" placement is a static field of the case: a second compile (~1 min)
+def test_roughness_placements_give_different_friction(sinus_run):
+    """Spec §7.4: roughness on the sliding surface ("moving", the IFAS rig) flips the sign of φ_s, so the Couette
+    flux is ½v(2ū − U_s) instead of ½vU_s (U_s < ū): the valleys carry extra fluid. μ(t) differs during the start-up
+    through the mixed regime; in full film the same entrained flux then needs a *thinner* mean gap (by about
+    2|φ_s|h_rms/ū, a few per cent at ū ≈ 7 µm, h_rms = 1 µm)."""
+    r = sinus_run
+    grid = r.t[r.t <= 0.06]
+    m = transient(DEFAULT.replace(placement="moving"), Sinus(1.0, 1.0), grid[-1], numerics=NUM, time_grid=grid,
+                  error_check=False)
+    mu_s, mu_m = np.asarray(r.mu)[: grid.size], np.asarray(m.mu)
+    g_s, g_m = np.asarray(r.min_gap)[: grid.size], np.asarray(m.min_gap)
+    assert abs(mu_m[0] - mu_s[0]) < 1e-9  # the same dry start (v = 0: no Couette flux)
+    diff = np.max(np.abs(mu_m - mu_s)) / np.max(mu_s)
+    assert diff > 0.03, diff  # measured 0.109 (80 cells; at t = 15 ms: 0.543 vs 0.473)
+    assert float(r.solid_load_ratio[grid.size - 1]) < 1e-3  # full film at the end of the window
+    thinner = (g_s[-1] - g_m[-1]) / g_s[-1]
+    assert 0.003 < thinner < 0.05, thinner  # measured 0.016 (7.88 vs 7.76 µm)
+
+
+@pytest.mark.slow
+def test_fig9_spatial_convergence_default_grid_vs_twice_the_cells():
+    """Fig. 9 (h_rms = 1 µm, two periods): μ(t) on the default grid (``ej.Numerics()``) and on twice the cells,
+    on the same time nodes and the same length scale, differ by < 1 % of max|μ| (max norm)."""
+    from ehl_jax import transient_presets as tp
+
+    p = tp.get("fig9-sinus-1um")
+    base = ej.Numerics()
+    r1 = transient(p.load_case(), p.kinematics, p.t_end, numerics=base, error_check=False)
+    r2 = transient(p.load_case(), p.kinematics, p.t_end, numerics=base.refined(2), time_grid=r1.time_grid,
+                   length_scale=r1.ell, error_check=False)
+    mu1, mu2 = np.asarray(r1.mu), np.asarray(r2.mu)
+    change = np.max(np.abs(mu1 - mu2)) / np.max(np.abs(mu2))
+    assert change < 1e-2, change  # measured 0.43 % for 256 vs 512 cells (at the start-up spike, t = 15 ms)
+
+
+# -- seed Figs. 10-12: accelerate-decelerate on the IFAS presets (percolated contact centre) ---------------------------
+_IFAS_RUNS: dict = {}
+
+
+def _ifas(case_name, a):
+    """0 → 1 m/s → 0 at ±a from the rough-Hertz state on the coarse grid (cached across the tests)."""
+    key = (case_name, a)
+    if key not in _IFAS_RUNS:
+        _IFAS_RUNS[key] = transient(ej.Case.preset(case_name), AccelDecel(a, 1.0), 2.0 / a, numerics=NUM,
+                                    error_check=False)
+    return _IFAS_RUNS[key]
+
+
+QS = 1e-4  # quasi-steady acceleration (m/s²): the steady solver does not converge on these percolated contacts
+
+
+def _branches(r):
+    """(v, μ, μ_contact, min gap) on the accelerating and on the decelerating branch, both in increasing v."""
+    v, mu, mc, g = (np.asarray(a, dtype=float) for a in (r.speed, r.mu, r.mu_contact, r.min_gap))
+    k = int(np.argmax(v))
+    up = tuple(a[1 : k + 1] for a in (v, mu, mc, g))
+    dn = tuple(a[k:][::-1] for a in (v, mu, mc, g))
+    return up, dn
+
+
+def _at(branch, v, which=1):
+    return float(np.interp(v, branch[0], branch[which]))
+
+
+def _v_off(r):
+    """End of the boundary plateau on acceleration: the first speed with μ below half its value at 1 mm/s."""
+    (v, mu, _, _), _ = _branches(r)
+    return float(v[np.argmax(mu < 0.5 * np.interp(1e-3, v, mu))])
+
+
+def test_upwind2_face_values_stay_positive():
+    """The second-order upwind face value of S (a transported film thickness, ≥ 0) is the plain linear
+    extrapolation S_c + d while d ≥ −S_c/2, C¹-joined below to a decay that never goes under −ε/2 (ε = 1e-6 ū):
+    no Couette flow is drawn out of a closed (percolated, S = 0) cell."""
+    from ehl_jax.line_contact.reynolds import _positive_face
+
+    g = jnp.asarray(1e-6)
+    sc = jnp.asarray([1e-6, 1e-7, 1e-12, 0.0, -1e-13])
+    for d in (0.3, -0.2, -0.49, -0.6, -2.0, -1e3):
+        dd = d * jnp.maximum(jnp.abs(sc), 1e-12)
+        f = _positive_face(sc, dd, g)
+        assert np.all(np.asarray(f) >= -0.5e-12 - 1e-13 * (np.asarray(sc) < 0)), (d, f)
+        if d >= -0.49:
+            np.testing.assert_allclose(np.asarray(f)[:2], np.asarray(sc + dd)[:2], rtol=1e-12)
+        for grad in jax.grad(lambda a, b: jnp.sum(_positive_face(a, b, g)), argnums=(0, 1))(sc, dd):
+            assert np.all(np.isfinite(np.asarray(grad)))
+    # C¹ at the switch d = −S_c/2
+    lo, hi = (jax.grad(_positive_face, argnums=1)(1.0, -0.5 + e, 1.0) for e in (-1e-7, 1e-7))
+    assert abs(float(lo) - float(hi)) < 1e-5
+
+
+def test_ifas_accelerate_decelerate_converges():
+    """Seed Fig. 10, a = 0.5 m/s² (IFAS, R = 2.5 mm, printed spectrum): the percolated contact (ū ~ 1e-60 m at the
+    centre) is invaded by the squeezed-in fluid and the run goes through — it used to stop with ConvergenceError at
+    v ≈ 0.18 m/s (negative upwind2 face flux at the inlet edge of the closed zone; fixed step repairs too coarse).
+    Boundary plateau μ ≈ τ1·2a/w ≈ 20 first, full film at 1 m/s, fluid trapped at rest at the end."""
+    r = _ifas("ifas-R2.5mm-sf10", 0.5)
+    h = float(ej.Case.preset("ifas-R2.5mm-sf10").h_rms)
+    mu, g = np.asarray(r.mu), np.asarray(r.min_gap)
+    assert np.all(np.isfinite(mu)) and np.all(np.isfinite(g))
+    assert r.t[-1] == pytest.approx(4.0)
+    up, dn = _branches(r)
+    assert 15 < _at(up, 1e-3) < 25
+    assert float(g[0]) < 1e-3 * h and float(np.max(g)) > 2 * h and float(g[-1]) > 0.05 * h
+    assert _at(dn, 0.01) < 0.2 * _at(up, 0.01)  # squeeze-out: lower friction on deceleration
+
+
+@pytest.mark.slow
+def test_fig10_11_squeeze_in_extends_the_boundary_plateau():
+    """Seed Figs. 10–11: from the rough-Hertz start every run follows the (quasi-)steady curve at first; squeeze-in
+    then extends the boundary plateau to higher speed — more for larger acceleration, and (relative to the steady
+    curve) more for R = 2.5 cm than for R = 2.5 mm — with a matching plateau of the minimum gap (full contact)."""
+    ext = {}
+    for case_name in ("ifas-R2.5mm-sf10", "ifas-R2.5cm-sf10"):
+        h = float(ej.Case.preset(case_name).h_rms)
+        offs = [_v_off(_ifas(case_name, a)) for a in (QS, 0.1, 0.5)]
+        assert offs[0] < offs[1] < offs[2], (case_name, offs)
+        ext[case_name] = offs[2] / offs[0]
+        for a in (QS, 0.5):
+            r = _ifas(case_name, a)
+            up, _ = _branches(r)
+            start = _at(up, 1e-3)
+            assert abs(_at(_branches(_ifas(case_name, QS))[0], 1e-3) - start) < 0.05 * start  # same start
+            plateau = up[0] < 0.5 * _v_off(r)
+            assert np.all(up[3][plateau] < 1e-3 * h)  # the min-gap plateau: full contact while μ is on its plateau
+    # measured on 80 cells (a = 1e-4 / 0.1 / 0.5): R = 2.5 mm 0.041 / 0.094 / 0.134 m/s (x 3.3), R = 2.5 cm
+    # 0.0075 / 0.048 / 0.092 m/s (x 12); on 320 cells R = 2.5 mm 0.0063 / - / 0.085 (x 13), 2.5 cm 0.0032 / - / 0.089
+    # (x 27): the quasi-steady plateau end moves down with the grid (the front invades cell by cell)
+    assert ext["ifas-R2.5cm-sf10"] > ext["ifas-R2.5mm-sf10"] > 2.0, ext
+
+
+@pytest.mark.slow
+def test_fig10_11_squeeze_out_gives_a_min_gap_plateau_and_lower_friction():
+    """Seed Figs. 10–11 on deceleration: the fluid squeezed in is squeezed out slowly — a plateau of the minimum
+    gap (almost flat between 30 and 10 mm/s) far above the quasi-steady run, lower friction than on acceleration and
+    than the quasi-steady run, fluid still trapped at rest at the end; the effect is stronger for R = 2.5 cm."""
+    low = {}
+    for case_name in ("ifas-R2.5mm-sf10", "ifas-R2.5cm-sf10"):
+        h = float(ej.Case.preset(case_name).h_rms)
+        up, dn = _branches(_ifas(case_name, 0.5))
+        _, qs_dn = _branches(_ifas(case_name, QS))
+        g10, g30 = _at(dn, 0.01, 3), _at(dn, 0.03, 3)
+        assert 0.5 < g10 / g30 <= 1.05, (g10, g30)  # plateau of min gap
+        assert g10 > 3 * _at(qs_dn, 0.01, 3), (g10, _at(qs_dn, 0.01, 3))
+        assert _at(dn, 0.01) < 0.2 * _at(up, 0.01)
+        assert _at(dn, 0.01) < 0.5 * _at(qs_dn, 0.01)
+        r = _ifas(case_name, 0.5)
+        assert float(r.min_gap[0]) < 1e-3 * h and float(r.min_gap[-1]) > 0.05 * h  # trapped fluid at rest
+        low[case_name] = _at(dn, 0.01) / _at(up, 0.01)
+    assert low["ifas-R2.5cm-sf10"] < low["ifas-R2.5mm-sf10"], low
+
+
+@pytest.mark.slow
+def test_fig12_boundary_stress_scales_the_plateau_only():
+    """Seed Fig. 12 (σ_f = 1 vs 10 MPa). What this model gives with the printed IFAS spectrum: σ_f enters only the
+    contact shear stress, so the film history is the same and μ(1 MPa) = μ_fluid + μ_contact(10 MPa)/10 at every
+    state — the plateau is ten times lower, the squeeze-in/out hysteresis unchanged. The seed's *peak* replacing the
+    plateau is NOT reproduced: the contact centre is percolated (A/A0 → 1, ū ~ 1e-60 m), so there are no
+    nanometre films to shear while the plateau lasts; a 5–70 % bump at the plateau end seen on 80 cells disappears
+    on 160 cells (it is the fluid front crossing single cells)."""
+    r10 = _ifas("ifas-R2.5mm-sf10", 0.5)
+    c1 = ej.Case.preset("ifas-R2.5mm-sf1").replace(name="")
+    tab = ej.tables(c1).tab
+    ell = tr._f64(r10.ell)
+    for k in np.unique(np.linspace(0, r10.t.size - 1, 9).astype(int)):
+        sc = tr._point(c1, tab, ell, r10.states[k], jnp.asarray(r10.speed[k]), NUM)[0]
+        expect = float(r10.mu_fluid[k]) + 0.1 * float(r10.mu_contact[k])
+        assert float(sc["mu"]) == pytest.approx(expect, rel=1e-9, abs=1e-12)
+    (v, mu, mc, _), _ = _branches(r10)
+    plateau10 = np.interp(1e-3, v, mu)
+    plateau1 = np.interp(1e-3, v, (mu - mc) + 0.1 * mc)
+    assert plateau1 == pytest.approx(0.1 * plateau10, rel=0.01)
+    assert plateau10 > 15  # τ1·(contact width)/w with A/A0 ≈ 1 over ≈ 2a: the printed q0 makes the centre percolated
 
 
 # -- initial states, chaining --------------------------------------------------------------------------------------------

@@ -37,8 +37,8 @@ def face_fluxes(p, gap, S, K, v, grid, eta, couette: str = "upwind"):
         xf = f[1:-1]
         slope_l = jnp.concatenate([jnp.zeros(1), (S[1:-1] - S[:-2]) / (x[1:-1] - x[:-2])])  # for cells 0..N-2
         slope_r = jnp.concatenate([(S[2:] - S[1:-1]) / (x[2:] - x[1:-1]), jnp.zeros(1)])  # for cells 1..N-1
-        S_up_l = S[:-1] + (xf - x[:-1]) * slope_l
-        S_up_r = S[1:] + (xf - x[1:]) * slope_r
+        S_up_l = _positive_face(S[:-1], (xf - x[:-1]) * slope_l, gap[:-1])
+        S_up_r = _positive_face(S[1:], (xf - x[1:]) * slope_r, gap[1:])
         S_in = 0.5 * (vp * S_up_l + vm * S_up_r)
     elif couette == "central":
         S_in = 0.25 * v * (S[:-1] + S[1:])
@@ -50,6 +50,31 @@ def face_fluxes(p, gap, S, K, v, grid, eta, couette: str = "upwind"):
     J = jnp.concatenate([J_l[None], J_in, J_r[None]])
     G = jnp.concatenate([G_l[None], G_in, G_r[None]])
     return J, G
+
+
+#: the upwind2 extrapolation is used as is while it lowers S by at most this fraction of the upwind cell's value
+POSITIVE_FACE_Z0 = 0.5
+#: width of the smoothing of S ≥ 0 at S ≈ 0 (percolated cells, where S is interpolation noise), relative to ū
+POSITIVE_FACE_EPS = 1e-6
+
+
+def _positive_face(Sc, d, gc):
+    """Face value S_c + d of the second-order upwind extrapolation from a cell with S_c and mean gap ū_c, kept
+    from going negative (S ≥ 0 is a transported film thickness). With Ŝ = ½(S_c + (S_c² + ε²)^½), ε = 1e-6 ū_c
+    (a smooth positive part of S_c): unchanged while d ≥ −z0·Ŝ; below, (S_c − Ŝ) + Ŝ(1 − z0) exp(−(z − z0)/(1 − z0))
+    with z = −d/Ŝ, which joins it C¹ and decays towards S_c − Ŝ ∈ [−ε/2, 0]. Without this, a steep drop of S into a
+    percolated (S = 0) cell — the inlet edge of a full-contact zone — extrapolates to a negative face value:
+    Couette flow drawn *out of* a closed cell, whose Reynolds row then flips between cavitated and flooded as the
+    slope changes sign (the Newton stalls of the IFAS presets, seed Figs. 10–12). C¹ in (S_c, d, ū_c)."""
+    z0 = POSITIVE_FACE_Z0
+    eps = POSITIVE_FACE_EPS * gc + 1e-60  # the absolute 1e-60 m only keeps every derivative finite
+    r = jnp.sqrt(Sc * Sc + eps * eps)
+    pos = Sc > 0.0
+    Sp = jnp.where(pos, 0.5 * (Sc + r), 0.5 * eps * eps / jnp.where(pos, 1.0, r - Sc))  # no cancellation
+    lim = d < -z0 * Sp
+    live = lim & (-d < 50.0 * Sp)  # beyond z = 50 the decaying term is < e^-99 Sp: use z = 50 (finite gradients)
+    z = jnp.where(live, -d / jnp.where(live, Sp, 1.0), jnp.where(lim, 50.0, z0))
+    return jnp.where(lim, (Sc - Sp) + Sp * (1.0 - z0) * jnp.exp(-(z - z0) / (1.0 - z0)), Sc + d)
 
 
 def net_outflow(J):

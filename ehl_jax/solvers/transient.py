@@ -23,10 +23,14 @@ steps split (neighbouring steps differ by at most GROWTH). The nodes actually us
 with ``time_grid=`` given, exactly those nodes are used and nothing is adapted (the mode for gradients and for
 step-halving studies, :func:`refine_grid`).
 
-Failures: a step whose Newton solve fails is re-solved from the last converged state with 4, 16, then 64
-implicit-Euler sub-steps (the sub-steps become nodes of the returned time grid, so re-running on
-``result.time_grid`` needs no repair); if all fail, :class:`~ehl_jax.ConvergenceError` names the time, the speed
-and the residuals. Output is never NaN.
+Failures: a step whose Newton solve fails is re-solved from the last converged state with adaptive implicit-Euler
+sub-steps (a quarter of the step first; a failed sub-step is divided by 4 and the march goes on from the last
+converged one; down to 1/65536 of the step), after which the planned steps grow back geometrically; the sub-steps
+become nodes of the returned time grid, so re-running on ``result.time_grid`` needs no repair. If the smallest
+sub-step fails too, :class:`~ehl_jax.ConvergenceError` names the time, the speed and the residuals. Output is
+never NaN. (A percolated contact — the IFAS presets of seed Figs. 10–12 — is invaded by the squeezed-in fluid
+about one cell per step at most: that is where repairs happen.) The adaptivity's ln(min gap) test ignores gaps
+below GAP_FLOOR·h_rms (contact, where ū falls to 1e-60 m).
 
 Error estimate (``error_check=True``): the window of ERROR_WINDOW steps ending a little after the fastest change of
 μ (steps across v = 0 excluded) is re-run from its stored start state with every step halved; max|μ_Δt − μ_Δt/2|,
@@ -97,13 +101,17 @@ STARTUP_STEPS = 2
 #: steps per jitted scan call
 CHUNK = 32
 #: sub-step levels of the repair of a failed step
-SUBSTEPS = (4, 16, 64)
+SUBSTEPS = (4,)  # first sub-step count of the repair of a failed step (then adaptive, see _Runner.repair)
+REPAIR_SHRINK = 4.0  # a failed sub-step is divided by this
+REPAIR_MAX_REDUCTION = 4.0**8  # smallest repair sub-step: the failed step / 65536
+REPAIR_MAX_STEPS = 20_000  # sub-steps of one repair at most
 #: time-grid constants (all steps are multiplied by dt_scale)
 C_SPEED = 0.2  # largest relative speed change per step, |Δv| ≤ C_SPEED (|v| + v_ref)
 C_GRADE = 0.25  # after a breakpoint: dt ≤ dt0 + C_GRADE (t − t_bp)
 C_MU = 0.03  # adaptivity: largest change of μ per step, relative to max|μ| so far (times dt_scale)
 C_GAP = 0.1  # adaptivity: largest change of ln(min gap) per step (times dt_scale)
 MU_FLOOR = 1e-3  # floor of the μ scale of C_MU
+GAP_FLOOR = 1e-3  # C_GAP follows ln max(min gap, GAP_FLOOR h_rms): smaller gaps are contact, not film
 MAX_STEPS = 2_000_000
 C_START = 0.02  # dt0 = C_START · (shortest squeeze time of the run)
 GROWTH = 1.5  # largest ratio of consecutive steps
@@ -710,6 +718,9 @@ class _Runner:
         self.t, self.v, self.th, self.sub = [0.0], [], [], []
         self.repairs = self.rejections = self.solved = 0
         self.chunk_fn = _chunk_fn(case)
+        # the C_GAP test ignores gaps below GAP_FLOOR h_rms: in percolated full contact ū falls to 1e-60 m and
+        # below, and following ln ū there would cost thousands of steps for nothing physical
+        self.gap_floor = GAP_FLOOR * _c(case.h_rms)
 
     # one block of steps
     def run_block(self, carry, dts, vs, restart, dt_prev, startup, method=None):
@@ -752,38 +763,52 @@ class _Runner:
         return (ys[k - 1], gs[k - 1], g_prev, os_[k - 1], y_prev, jnp.asarray(False))
 
     def repair(self, carry, t0, t1, dt_prev):
-        """Re-solve [t0, t1] from ``carry`` with implicit-Euler sub-steps: ((carry, last dt), True) or
-        (failure info, False)."""
-        last = None
-        for m in SUBSTEPS:
-            ts = np.linspace(t0, t1, m + 1)[1:]
-            ts[-1] = t1
-            dts = np.diff(np.concatenate([[t0], ts]))
+        """Re-solve [t0, t1] from ``carry`` with adaptive implicit-Euler sub-steps: first (t1 − t0)/SUBSTEPS[0];
+        after a failed sub-step the step is divided by REPAIR_SHRINK and the march goes on from the last converged
+        sub-step; after a block of CHUNK good sub-steps it is doubled. Returns ((carry, last dt), True), or
+        (failure info, False) once a sub-step shorter than (t1 − t0)/REPAIR_MAX_REDUCTION (or dt_min) fails.
+
+        (Fixed sub-step counts were not enough for the squeeze-in of the IFAS presets, seed Figs. 10–12: the fluid
+        front invades the percolated contact one cell at a time, and a step may only move it by a cell or so.)"""
+        span = t1 - t0
+        h_min = max(span / REPAIR_MAX_REDUCTION, self.dt_min)
+        h = span / SUBSTEPS[0]
+        t, c, dtp, first, blocks, last, count = t0, carry, dt_prev, True, [], None, 0
+        while t1 - t > 1e-12 * span:
+            n_left = math.ceil((t1 - t) / h * (1 - 1e-9))
+            if n_left <= CHUNK:
+                ts = np.linspace(t, t1, n_left + 1)[1:]
+                ts[-1] = t1
+            else:
+                ts = t + h * np.arange(1, CHUNK + 1)
+            dts = np.diff(np.concatenate([[t], ts]))
             vs = speeds_at(self.kin, ts)
-            c, outs, ok = carry, [], True
-            for b0 in range(0, m, CHUNK):
-                b1 = min(b0 + CHUNK, m)
-                restart = np.zeros(b1 - b0, bool)
-                restart[0] = b0 == 0
-                c, n_ok, out, thetas, fail = self.run_block(c, dts[b0:b1], vs[b0:b1], restart,
-                                                            dt_prev if b0 == 0 else dts[b0 - 1], 0, method="euler")
-                if n_ok < b1 - b0:
-                    ok, last = False, fail
-                    break
-                outs.append((out, b1 - b0, ts[b0:b1], vs[b0:b1], thetas))
-            if ok:
-                for out, n, tsb, vsb, thetas in outs:
-                    self.accept(out, n, tsb, vsb, thetas, m)
-                self.repairs += 1
-                return (c, dts[-1]), True
-        return last, False
+            restart = np.zeros(ts.size, bool)
+            restart[0] = first
+            c_new, n_ok, out, thetas, fail = self.run_block(c, dts, vs, restart, dtp, 0, method="euler")
+            if n_ok:
+                blocks.append((out, n_ok, ts, vs, thetas))
+                c, t, dtp, first, count = c_new, float(ts[n_ok - 1]), float(dts[n_ok - 1]), False, count + n_ok
+            if n_ok == ts.size:
+                h = min(2.0 * h, span)
+                continue
+            last = fail
+            h = float(dts[n_ok]) / REPAIR_SHRINK
+            if h < h_min or count > REPAIR_MAX_STEPS:
+                if last is not None:
+                    last = {**last, "h": h * REPAIR_SHRINK}
+                return last, False
+        for out, n, tsb, vsb, thetas in blocks:
+            self.accept(out, n, tsb, vsb, thetas, count)
+        self.repairs += 1
+        return (c, dtp), True
 
     def violations(self, out, n, dts, mu_prev, lg_prev, mu_ref, exempt):
         """Change indicator r of each step (r > 1: too large a change of μ or ln(min gap) per step). Steps in
         ``exempt`` (those across a jump of v or through v = 0, where μ itself jumps) are never refined."""
         sc = out[3]
         mu = _np(sc["mu"][:n])
-        lg = np.log(np.maximum(_np(sc["min_gap"][:n]), 1e-300))
+        lg = np.log(np.maximum(_np(sc["min_gap"][:n]), self.gap_floor))
         ref = np.maximum(mu_ref, np.maximum.accumulate(np.abs(mu)))
         dmu = np.abs(np.diff(np.concatenate([[mu_prev], mu])))
         dlg = np.abs(np.diff(np.concatenate([[lg_prev], lg])))
@@ -797,7 +822,7 @@ class _Runner:
         i, dt_prev, startup = 0, 0.0, 0
         sc0 = carry[6]
         mu_prev = float(_np(sc0["mu"]))
-        lg_prev = math.log(max(float(_np(sc0["min_gap"])), 1e-300))
+        lg_prev = math.log(max(float(_np(sc0["min_gap"])), self.gap_floor))
         mu_ref = max(abs(mu_prev), MU_FLOOR)
         carry = carry[:6]
         while i < len(plan_t) - 1:
@@ -847,7 +872,7 @@ class _Runner:
             elif n_ok:
                 mus = _np(out[3]["mu"][:n_ok])
                 mu_prev = float(mus[-1])
-                lg_prev = math.log(max(float(_np(out[3]["min_gap"][n_ok - 1])), 1e-300))
+                lg_prev = math.log(max(float(_np(out[3]["min_gap"][n_ok - 1])), self.gap_floor))
                 mu_ref = max(mu_ref, float(np.max(np.abs(mus))))
             self.accept(out, n_acc, ts, vs, thetas, 1)
             if n_acc:
@@ -867,15 +892,19 @@ class _Runner:
                         f"transient step did not converge at t = {plan_t[i + 1]:.6g} s (v = {plan_v[i + 1]:.6g} m/s,"
                         f" step from t = {plan_t[i]:.6g} s): max scaled residuals gap {res[0]:.3g}, Reynolds "
                         f"{res[1]:.3g}, load {res[2]:.3g} after {int(info['st'][1])} Newton iterations, also with "
-                        f"{SUBSTEPS[-1]} implicit-Euler sub-steps (case {name!r})",
+                        f"adaptive implicit-Euler sub-steps down to {info.get('h', 0.0):.3g} s (case {name!r})",
                         time=float(plan_t[i + 1]), speed=float(plan_v[i + 1]), residuals=res.tolist(),
                     )
                 carry, dt_prev = fixed
                 last = self.out[-1][3]
                 mu_prev = float(_np(last["mu"][-1]))
-                lg_prev = math.log(max(float(_np(last["min_gap"][-1])), 1e-300))
+                lg_prev = math.log(max(float(_np(last["min_gap"][-1])), self.gap_floor))
                 startup = STARTUP_STEPS if self.method == "cn" else 1
                 i += 1
+                if self.adapt:
+                    # after short repair sub-steps, let the planned steps grow back geometrically (GROWTH) instead
+                    # of failing again on the next long step
+                    plan_t, plan_v, plan_bp = _limit_growth(plan_t, plan_v, plan_bp, i, self.kin, prev=dt_prev)
 
 
 def _split_counts(dts, r, dt_before):
@@ -898,12 +927,13 @@ def _split_counts(dts, r, dt_before):
     return m.tolist()
 
 
-def _limit_growth(plan_t, plan_v, plan_bp, k, kin):
-    """From node k on, insert nodes so that no step exceeds GROWTH × the one before (until the plan complies)."""
+def _limit_growth(plan_t, plan_v, plan_bp, k, kin, prev=None):
+    """From node k on, insert nodes so that no step exceeds GROWTH × the one before (until the plan complies);
+    ``prev``: the step that ended at node k, if it is not the plan's (a repair's last sub-step)."""
     t, v, bp = list(plan_t), list(plan_v), list(plan_bp)
     k = max(k, 1)
     while k < len(t) - 1:
-        prev, dt = t[k] - t[k - 1], t[k + 1] - t[k]
+        prev, dt = (t[k] - t[k - 1] if prev is None else prev), t[k + 1] - t[k]
         if dt <= GROWTH * prev * 1.0001:
             break
         tn = t[k] + GROWTH * prev
@@ -913,6 +943,7 @@ def _limit_growth(plan_t, plan_v, plan_bp, k, kin):
         v.insert(k + 1, float(speeds_at(kin, [tn])[0]))
         bp.insert(k + 1, 0)
         k += 1
+        prev = None
     return t, v, bp
 
 
@@ -1054,9 +1085,9 @@ def _initial_state(case, tab, ell, num, initial, kin):
         _, (ys, st, _, _, _, _) = fn(case, tab, ell, carry, xs, num)
         if float(_np(st[0, 0])) > 0.5:
             return ys[0], 0.0
-        from .steady import steady
+        from .steady import stribeck
 
-        s = steady(case, 0.0, numerics=num, tables=tab)
+        s = stribeck(case, np.zeros(1), numerics=num, tables=tab)[0]  # (steady(case, 0.0) divides by |v|)
         return _remap(case, tab, ell, jnp.asarray(s.state), _f64(s.ell), num), 0.0
     if isinstance(initial, SteadyState):
         return _remap(case, tab, ell, jnp.asarray(initial.state), _f64(initial.ell), num), float(initial.speed)
