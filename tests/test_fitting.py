@@ -80,9 +80,35 @@ def test_loader_missing_file(tmp_path):
         ej.load_rig_data(tmp_path / "nope.csv")
 
 
-def test_shape_fields_are_refused_with_a_clear_error():
-    with pytest.raises(ParameterError, match="enters only through the table build"):
-        ej.fit(TRUTH, StribeckData(speed=[1e-3], mu=[0.1]), params=("hurst",), numerics=NUM)
+@pytest.mark.parametrize("name", ["hurst", "q1"])
+def test_shape_fields_are_refused_with_a_clear_error(name):
+    """hurst and q1 enter only through the (numpy) table build: fit, grad (both modes) and a raw jax.grad through
+    a table build refuse them with a ParameterError that says so (never a silent zero gradient)."""
+    data = StribeckData(speed=[1e-3], mu=[0.1])
+    with pytest.raises(ParameterError, match=f"{name} is not differentiable: it enters only through the table build"):
+        ej.fit(TRUTH, data, params=(name,), numerics=NUM)
+    fn = lambda c: jnp.sum(ej.stribeck(c, [1e-3], numerics=NUM).mu)
+    for mode in ("reverse", "forward"):
+        with pytest.raises(ParameterError, match=f"{name} is not differentiable"):
+            ej.grad(fn, TRUTH, ("tau_contact", name), mode=mode)
+    with pytest.raises(ParameterError, match=f"{name} = '<traced>'.*table build"):
+        jax.grad(lambda x: fn(TRUTH.replace(**{name: x})))(float(getattr(TRUTH, name)))
+
+
+def test_grad_argument_errors():
+    fn = lambda c: c.tau_contact
+    with pytest.raises(ParameterError, match="sequence of field names"):
+        ej.grad(fn, TRUTH, "tau_contact")
+    with pytest.raises(ParameterError, match="each name once"):
+        ej.grad(fn, TRUTH, ("tau_contact", "tau_contact"))
+    with pytest.raises(ParameterError, match="'reverse' or 'forward'"):
+        ej.grad(fn, TRUTH, ("tau_contact",), mode="sideways")
+    # no solver involved: both modes give the exact derivative of an explicit function of the fields
+    g = lambda c: c.tau_contact ** 2 * c.h_rms
+    for mode in ("reverse", "forward"):
+        d = ej.grad(g, TRUTH, ("tau_contact", "h_rms"), mode=mode)
+        assert float(d["tau_contact"]) == pytest.approx(2 * TRUTH.tau_contact * TRUTH.h_rms, rel=1e-14)
+        assert float(d["h_rms"]) == pytest.approx(TRUTH.tau_contact ** 2, rel=1e-14)
 
 
 def test_path_contains_every_speed():
@@ -142,8 +168,38 @@ def test_reverse_mode_equals_forward_mode(tab, truth_curve):
             assert float(g[k]) == pytest.approx(fwd, rel=1e-8), k
 
 
+@pytest.mark.slow
+def test_steady_jacfwd_and_grad_match_central_differences(tab):
+    """``ej.steady`` at one speed of the mixed regime: ``jax.jacfwd`` (forward) and ``jax.grad`` (reverse) of μ
+    with respect to the ln of the six listed fields against central differences (relative step 1e-4) of plain
+    ``ej.steady`` calls: within 1e-4 relative, and forward equals reverse."""
+    names = ("tau_contact", "viscosity", "h_rms", "youngs_modulus", "radius", "load")
+    v = 3e-3
+    z0 = jnp.log(jnp.asarray([float(getattr(TRUTH, k)) for k in names]))
+
+    def mu(z):
+        c = TRUTH.replace(**{k: jnp.exp(z[i]) for i, k in enumerate(names)})
+        return ej.steady(c, v, numerics=NUM, tables=tab).mu
+
+    with single_thread_blas():
+        fwd = np.asarray(jax.jacfwd(mu)(z0))
+        rev = np.asarray(jax.grad(mu)(z0))
+    eps, worst = 1e-4, {}
+    for i, k in enumerate(names):
+        x = float(getattr(TRUTH, k))
+        up = float(ej.steady(TRUTH.replace(**{k: x * math.exp(eps)}), v, numerics=NUM, tables=tab).mu)
+        dn = float(ej.steady(TRUTH.replace(**{k: x * math.exp(-eps)}), v, numerics=NUM, tables=tab).mu)
+        fd = (up - dn) / (2 * eps)
+        worst[k] = (abs(fwd[i] - fd) / abs(fd), abs(rev[i] - fd) / abs(fd))
+    print(f"steady at {v} m/s: relative error of d mu / d ln field (jacfwd, grad) vs central differences:", worst)
+    np.testing.assert_allclose(rev, fwd, rtol=1e-8)
+    assert all(np.all(np.isfinite(e)) and max(e) < 1e-4 for e in worst.values()), worst
+
+
+@pytest.mark.slow
 def test_vmap_over_cases_equals_loop(tab, truth_curve):
-    """jax.vmap of ej.stribeck over a batch of cases (numeric fields only) equals solving them one by one."""
+    """jax.vmap of ej.stribeck over a batch of cases (numeric fields only) equals solving them one by one.
+    (Slow: the batched solver is a compile of its own, 40-90 s on a 2-core CPU.)"""
     path, idx = stribeck_path(SPEEDS)
     cases = [TRUTH.replace(name=""), TRUTH.replace(tau_contact=2e6, h_rms=1.5e-6, name=""),
              TRUTH.replace(viscosity=0.2, youngs_modulus=5e6, name="")]
@@ -179,6 +235,13 @@ def test_recovery_from_2x_off_start(tab, truth_curve):
         assert 0 < res.rel_std_errors[k] < 0.03
     assert res.sigma == pytest.approx(0.02, rel=0.35)  # residual std ≈ the 2 % noise
     assert res.case.tau_contact == res.values["tau_contact"]
+    # result fields: residuals are the relative misfits of the returned model, which is the fitted case's curve
+    np.testing.assert_allclose(res.residuals[0], (res.model[0] - data.mu) / np.abs(data.mu), rtol=1e-12)
+    assert res.loss == pytest.approx(float(np.sum(res.residuals[0] ** 2)), rel=1e-12)
+    np.testing.assert_allclose(res.model[0], stribeck_jvp(res.case, SPEEDS, res.params, NUM, tab)[0]["mu"], rtol=1e-9)
+    for j, k in enumerate(res.params):  # log-parameters: σ of ln(value), std error = value · σ
+        assert res.rel_std_errors[k] == pytest.approx(math.sqrt(res.covariance[j, j]), rel=1e-12)
+        assert res.std_errors[k] == pytest.approx(res.values[k] * res.rel_std_errors[k], rel=1e-12)
     d = res.to_dict()
     json.dumps(d)
     assert d["datasets"][0]["points"] == 30
@@ -193,6 +256,28 @@ def test_two_datasets_with_weights(tab, truth_curve):
     assert [len(r) for r in res.residuals] == [30, 30]
     np.testing.assert_allclose(res.residuals[1], 0.5 * (res.model[1] - b.mu) / b.mu, rtol=1e-12)
     assert res.jacobian.shape == (60, 2)
+
+
+def test_bounds_at_bounds_flag_and_progress_bar(tab, truth_curve, capsys):
+    """A bound that excludes the truth (τ1 ≥ 1.2 MPa; the data are exact, from τ1 = 1 MPa) holds the fit on it,
+    flagged in ``at_bounds``; h_rms stays free. The tqdm progress bar goes to stderr. A start outside its bounds
+    and a bound with lo ≥ hi are refused."""
+    data = StribeckData(speed=SPEEDS, mu=truth_curve[0]["mu"], name="exact")
+    start = TRUTH.replace(tau_contact=2e6, h_rms=1.2e-6)
+    res = ej.fit(start, data, ("tau_contact", "h_rms"), bounds={"tau_contact": (1.2e6, 3e6)}, numerics=NUM,
+                 tables=tab, max_iter=6, progress=True)
+    print(res.summary())
+    assert res.values["tau_contact"] == pytest.approx(1.2e6, rel=1e-12)
+    assert res.at_bounds == {"tau_contact": True, "h_rms": False}
+    assert res.loss < res.loss_history[0] and res.loss > 1e-6  # the bound keeps it off the exact answer
+    err = capsys.readouterr().err
+    assert "fit:" in err and ("it/s" in err or "s/it" in err)
+    with pytest.raises(ParameterError, match="within its bounds"):
+        ej.fit(start, data, ("tau_contact",), bounds={"tau_contact": (1e5, 1e6)}, numerics=NUM, tables=tab)
+    with pytest.raises(ParameterError, match="lo < hi"):
+        ej.fit(start, data, ("tau_contact",), bounds={"tau_contact": (3e6, 1e6)}, numerics=NUM, tables=tab)
+    with pytest.raises(ParameterError, match="bounds only for fitted params"):
+        ej.fit(start, data, ("tau_contact",), bounds={"h_rms": (1e-7, 1e-5)}, numerics=NUM, tables=tab)
 
 
 def test_optax_method_lowers_the_loss(tab, truth_curve):
@@ -266,12 +351,13 @@ def ramp_run(tab):
     return ej.transient(TRUTH, RAMP, T_END, numerics=NUM, tables=tab, progress=False, error_check=False)
 
 
-@pytest.mark.slow
-def test_transient_metric_gradients_match_central_differences(tab, ramp_run):
-    """d(mean μ over the start-up)/d ln(field) by forward mode through every implicitly differentiated step, on
-    the fixed time grid and length scale of a first run, against central differences (relative step 1e-4)."""
-    import jax
+NAMES6 = ("tau_contact", "viscosity", "h_rms", "youngs_modulus", "radius", "load")
 
+
+@pytest.fixture(scope="module")
+def ramp_metric(tab, ramp_run):
+    """mean μ over the start-up on the fixed time grid and length scale of a first run, and its central
+    differences in ln x (relative step 1e-4) for the six listed fields."""
     tg, ell = ramp_run.time_grid, ramp_run.ell
 
     def metric(case):
@@ -279,15 +365,55 @@ def test_transient_metric_gradients_match_central_differences(tab, ramp_run):
                          progress=False, error_check=False)
         return jnp.mean(jnp.asarray(r.mu))
 
-    eps, worst = 1e-4, {}
-    for k in ("tau_contact", "viscosity", "h_rms", "youngs_modulus", "radius", "load"):
+    eps, fd = 1e-4, {}
+    for k in NAMES6:
         x = float(getattr(TRUTH, k))
-        _, d = jax.jvp(lambda v, k=k: metric(TRUTH.replace(**{k: v})), (jnp.asarray(x),), (jnp.asarray(x),))
-        fd = (float(metric(TRUTH.replace(**{k: x * math.exp(eps)})))
-              - float(metric(TRUTH.replace(**{k: x * math.exp(-eps)})))) / (2 * eps)
-        worst[k] = abs(float(d) - fd) / abs(fd)
-    print("transient: relative error of d(mean mu)/d ln field:", worst)
-    assert all(e < 1e-4 for e in worst.values()), worst
+        fd[k] = (float(metric(TRUTH.replace(**{k: x * math.exp(eps)})))
+                 - float(metric(TRUTH.replace(**{k: x * math.exp(-eps)})))) / (2 * eps)  # d/d ln x
+    return metric, fd
+
+
+@pytest.mark.slow
+def test_transient_metric_forward_gradients_match_central_differences(ramp_run, ramp_metric):
+    """d(mean μ over the start-up)/d ln x for the six listed fields through every implicitly differentiated step:
+    forward mode (``ej.grad(mode="forward")``, six tangents in one run, and ``jax.jacfwd`` in ln x) against
+    central differences: within 1e-4 relative. (``jax.vmap`` over *cases* does not pass through
+    ``ej.transient``, whose stepping is Python-level on concrete primals: it refuses batch tracers with a
+    ParameterError; batched tangents are fine.)"""
+    metric, fd = ramp_metric
+    x0 = np.array([float(getattr(TRUTH, k)) for k in NAMES6])
+    val, fwd = ej.value_and_grad(metric, TRUTH, NAMES6, mode="forward")
+    assert float(val) == pytest.approx(float(metric(TRUTH)), rel=1e-12)  # the batched-tangent run's primal
+    # (the adaptive first run itself differs from a rerun on its own final grid by ~3e-5 relative)
+    assert float(val) == pytest.approx(float(np.mean(np.asarray(ramp_run.mu))), rel=1e-4)
+    jac = np.asarray(jax.jacfwd(lambda z: metric(TRUTH.replace(**{k: jnp.exp(z[i]) for i, k in enumerate(NAMES6)})))(
+        jnp.log(jnp.asarray(x0))))
+    worst = {k: (abs(float(fwd[k]) * x0[i] - fd[k]) / abs(fd[k]), abs(float(jac[i]) - fd[k]) / abs(fd[k]))
+             for i, k in enumerate(NAMES6)}
+    print("transient: relative error of d(mean mu)/d ln x (ej.grad forward, jax.jacfwd) vs central differences:",
+          worst)
+    assert all(np.all(np.isfinite(e)) and max(e) < 1e-4 for e in worst.values()), worst
+    with pytest.raises(ParameterError, match="jit-traced"):
+        jax.vmap(lambda tau: metric(TRUTH.replace(tau_contact=tau)))(jnp.asarray([1e6, 2e6]))
+
+
+KNOWN_NAN = ("youngs_modulus", "radius", "load")
+
+
+@pytest.mark.slow
+def test_transient_metric_reverse_gradients_match_central_differences(ramp_metric):
+    """The same derivatives by reverse mode (``ej.grad``, adjoint through every step) against central
+    differences: finite and within 1e-4 relative for all six fields. Known bug (solvers/transient.py, not the
+    fitting layer): the adjoint returns NaN for youngs_modulus, radius and load on this start-up from rest; the
+    test xfails for exactly that (NaN in those fields only) and fails for anything else."""
+    metric, fd = ramp_metric
+    rev = ej.grad(metric, TRUTH, NAMES6)
+    worst = {k: abs(float(rev[k]) * float(getattr(TRUTH, k)) - fd[k]) / abs(fd[k]) for k in NAMES6}
+    print("transient: relative error of d(mean mu)/d ln x (ej.grad reverse) vs central differences:", worst)
+    bad = [k for k in NAMES6 if not (np.isfinite(worst[k]) and worst[k] < 1e-4)]
+    if bad and set(bad) <= set(KNOWN_NAN) and not any(np.isfinite(worst[k]) for k in bad):
+        pytest.xfail(f"known bug: reverse mode through ej.transient gives NaN for {', '.join(bad)}")
+    assert not bad, worst
 
 
 @pytest.mark.slow
