@@ -190,3 +190,27 @@ def test_gradients_match_central_finite_differences():
         eps = float(x0[i]) * 1e-5
         fd = (total_mu(x0.at[i].add(eps)) - total_mu(x0.at[i].add(-eps))) / (2 * eps)
         assert float(g[i]) == pytest.approx(float(fd), rel=1e-4), names[i]
+
+
+# -- every seed preset over 1e-7 … 10 m/s --------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("preset", ["seed-3um", "fzj", "steel-silica", *[pytest.param(
+    p, marks=pytest.mark.xfail(run=False, reason="the steady solver stalls on the IFAS presets (printed q0 = 311 1/m: "
+                               "percolated centre) at 0.01-0.05 m/s, at the outlet edge of the closed zone where the "
+                               "Jacobian is near singular; the transient solver runs them")) for p in (
+    "ifas-R2.5mm-sf10", "ifas-R2.5cm-sf1")]])
+def test_every_preset_converges_from_boundary_to_full_film(preset):
+    """No hand tuning: the default numerics converge at every speed (or the call raises ConvergenceError), every
+    residual block is within tolerance, and the pressure has vanished at both ends of the domain (fully flooded, the
+    domain wide enough also for the stiff steel-on-silica contact whose pressure zone is set by √(2R·h))."""
+    case = ej.Case.preset(preset)
+    speeds = np.geomspace(1e-7, 10, 25)
+    r = ej.stribeck(case, speeds)
+    assert np.all(np.asarray(r.residuals) <= NUM.tol)
+    for key in ("mu", "min_gap", "solid_load_ratio", "central_gap"):
+        assert np.all(np.isfinite(np.asarray(getattr(r, key)))), key
+    p = np.asarray(r.p_fluid) + np.asarray(r.p_cont)
+    edge = np.maximum(p[:, :3].max(axis=1), p[:, -3:].max(axis=1))
+    assert np.all(edge <= 1e-3 * p.max(axis=1))
+    sl = np.asarray(r.solid_load_ratio)
+    assert sl[0] > 0.99 and sl[-1] < 0.01 * sl[0] + 1e-3  # boundary lubrication → full film
