@@ -323,7 +323,7 @@ def test_fig9_spatial_convergence_default_grid_vs_twice_the_cells():
                    length_scale=r1.ell, error_check=False)
     mu1, mu2 = np.asarray(r1.mu), np.asarray(r2.mu)
     change = np.max(np.abs(mu1 - mu2)) / np.max(np.abs(mu2))
-    assert change < 1e-2, change  # measured 0.43 % for 256 vs 512 cells (at the start-up spike, t = 15 ms)
+    assert change < 1e-2, change  # measured 0.26 % (320 vs 640 cells), 0.43 % (256 vs 512); at the start-up spike
 
 
 # -- seed Figs. 10-12: accelerate-decelerate on the IFAS presets (percolated contact centre) ---------------------------
