@@ -429,7 +429,7 @@ def _model(case, tab, ell, num) -> Model:
 def _newton(model: Model, v, tr, guess):
     num = model.num
     return newton_solve(lambda y: model.residual(y, v, tr), guess, tol=num.tol, max_iter=num.max_iter,
-                        max_dlog=num.max_dlog, n_log=num.n_cells, jac=lambda y: model.jacobian(y, v, tr))
+                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=model.linear_solver(v, tr))
 
 
 @jax.custom_jvp
