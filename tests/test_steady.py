@@ -194,15 +194,13 @@ def test_gradients_match_central_finite_differences():
 
 # -- every seed preset over 1e-7 … 10 m/s --------------------------------------------------------------------
 @pytest.mark.slow
-@pytest.mark.parametrize("preset", ["seed-3um", "fzj", "steel-silica", *[pytest.param(
-    p, marks=pytest.mark.xfail(run=False, reason="the steady solver stalls on the IFAS presets (printed q0 = 311 1/m: "
-                               "percolated centre) at 0.01-0.05 m/s, at the outlet edge of the closed zone where the "
-                               "Jacobian is near singular; the transient solver runs them")) for p in (
-    "ifas-R2.5mm-sf10", "ifas-R2.5cm-sf1")]])
+@pytest.mark.parametrize("preset", ["seed-3um", "fzj", "steel-silica", "ifas-R2.5mm-sf10", "ifas-R2.5cm-sf1"])
 def test_every_preset_converges_from_boundary_to_full_film(preset):
     """No hand tuning: the default numerics converge at every speed (or the call raises ConvergenceError), every
     residual block is within tolerance, and the pressure has vanished at both ends of the domain (fully flooded, the
-    domain wide enough also for the stiff steel-on-silica contact whose pressure zone is set by √(2R·h))."""
+    domain wide enough also for the stiff steel-on-silica contact whose pressure zone is set by √(2R·h)). The IFAS
+    presets (printed spectrum: percolated, closed contact centre) need the pseudo-transient repair: the fluid
+    invades the closed zone within about 1 % in speed (R = 2.5 mm near 3.5e-3 m/s), too fast for continuation."""
     case = ej.Case.preset(preset)
     speeds = np.geomspace(1e-7, 10, 25)
     r = ej.stribeck(case, speeds)

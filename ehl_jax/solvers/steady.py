@@ -1,10 +1,11 @@
 """Steady mixed lubrication (seed §2 with ∂ū/∂t = 0) and Stribeck curves (seed §3.1).
 
 ``stribeck`` solves every speed by continuation (warm start from the previous speed, remapped to the grid of the
-new speed) inside one jitted ``lax.scan``; speeds whose Newton solve fails are retried from the last converged
-neighbour with geometric sub-steps in speed, and if that fails too a :class:`ConvergenceError` names the speed
-and its residuals. Inside ``jax.jit``/``grad`` tracing (no Python retries possible) a failed solve raises at run
-time through ``equinox.error_if`` instead of returning NaN.
+new speed) inside one jitted ``lax.scan``; a speed whose Newton solve fails is repaired from the last converged
+neighbour by pseudo-transient continuation (adaptive implicit-Euler steps to the steady state), else by geometric
+sub-steps in speed, and the speeds after it are marched again from the repaired state; if everything fails a
+:class:`ConvergenceError` names the speed and its residuals. Inside ``jax.jit``/``grad`` tracing (no Python
+retries possible) a failed solve raises at run time through ``equinox.error_if`` instead of returning NaN.
 """
 
 from __future__ import annotations
@@ -51,29 +52,40 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
     """Continuation over ``speeds`` from state ``y_start`` on the grid of length scale ``ell_start``.
 
     Predictor: secant through the last two converged states (remapped to the new grid) in asinh(v); if Newton
-    fails from it, the plain warm start (the last state) is tried.
+    fails from it, the plain warm start (the last state) is tried. After a failed speed the rest are not attempted
+    (reported as not converged, zero iterations, residual inf): continuing from the stale state only burns
+    max_iter iterations per speed, and :func:`_repair` marches them again from the repaired state.
     """
     ct = CaseTables(tab, case)
 
     def step(carry, v):
-        y1, e1, s1, y2, e2, s2, n_ok = carry
+        y1, e1, s1, y2, e2, s2, n_ok, dead = carry
         model = Model.build(ct, v, num)
         g1 = model.remap(y1, _old_model(ct, e1, num))
         g2 = model.remap(y2, _old_model(ct, e2, num))
         sv = _cont_param(v)
         w = jnp.where(n_ok >= 2, (sv - s1) / jnp.where(s1 != s2, s1 - s2, 1.0), 0.0)
         w = jnp.clip(w, 0.0, 2.0)
-        y, st = _solve(model, v, g1 + w * (g1 - g2))
-        y, st = jax.lax.cond(st.converged, lambda: (y, st), lambda: _solve(model, v, g1))
+
+        def attempt():
+            y, st = _solve(model, v, g1 + w * (g1 - g2))
+            return jax.lax.cond(st.converged, lambda: (y, st), lambda: _solve(model, v, g1))
+
+        def skip():
+            st0 = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), jax.eval_shape(attempt)[1])
+            return g1, st0._replace(residual=jnp.full_like(st0.residual, jnp.inf))
+
+        y, st = jax.lax.cond(dead, skip, attempt)
         obs = observables(model, y, v)
         res = model.block_norms(model.residual(y, v))
         ok = st.converged
-        new = (y, model.grid.ell, sv, y1, e1, s1, n_ok + 1)
+        new = (y, model.grid.ell, sv, y1, e1, s1, n_ok + 1, dead)
         carry = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, carry)
+        carry = carry[:-1] + (dead | ~ok,)
         return carry, (obs, y, model.grid.ell, st, res)
 
     s0 = _cont_param(jnp.asarray(0.0))
-    init = (y_start, ell_start, s0, y_start, ell_start, s0, jnp.asarray(1))
+    init = (y_start, ell_start, s0, y_start, ell_start, s0, jnp.asarray(1), jnp.asarray(False))
     _, out = jax.lax.scan(step, init, speeds)
     return out
 
@@ -93,7 +105,9 @@ def _dry_start(case, tab, v, num: Numerics):
     """The rough-Hertz guess on the grid of speed v."""
     ct = CaseTables(tab, case)
     model = Model.build(ct, v, num)
-    return model.dry_guess(), model.grid.ell
+    # ℓ as a strongly typed float64 (it is weakly typed here), the type of the converged ℓ the repairs march from:
+    # one compiled _march_padded serves both
+    return model.dry_guess(), jnp.asarray(model.grid.ell, dtype=jnp.float64)
 
 
 def _anonymous(case):
@@ -168,26 +182,46 @@ class SteadyState:
     numerics: Numerics = field(repr=False, default=None)
 
 
+#: pseudo-transient continuation: first and last implicit-Euler step (s), growth after a converged step, cut after
+#: a failed one, the most steps (converged or not) before giving up, and the Newton iterations per step
+PTC_DT0, PTC_DT_MAX, PTC_GROW, PTC_CUT, PTC_MAX_STEPS, PTC_MAX_ITER = 1e-6, 1e6, 2.0, 0.25, 400, 30
+
+
 @partial(jax.jit, static_argnames=("num",))
 def _pseudo_transient(case, tab, v, y_from, ell_from, num: Numerics):
     """Pseudo-transient continuation to the steady state at v: implicit-Euler steps of the real transient problem
-    (the storage term dx·∂ū/∂t regularises the Reynolds rows) with Δt growing from 1 µs to 1e6 s, then the
-    steady solve. Physically the path of a sudden speed change held until steady."""
+    (the storage term dx·∂ū/∂t regularises the Reynolds rows) from the state y_from, i.e. the physical path of a
+    sudden speed change held until steady, then the steady solve. The step is adaptive: Δt starts at 1 µs, doubles
+    after a converged step and is cut to a quarter after a failed one (the step is then retried from the same
+    state), until a converged step of Δt = 1e6 s (steady to round-off), or 400 steps, or Δt < 1e-12 s.
+
+    Needed where the steady state moves too fast for continuation in speed: on the IFAS presets (printed spectrum:
+    a percolated, fully closed contact centre) the squeezed-in fluid invades the closed zone between 3.49e-3 and
+    3.52e-3 m/s (R = 2.5 mm; solid load 0.79 → 0.39), the front advancing about one cell per Newton iteration;
+    a fixed Δt schedule failed near Δt ≈ 8 s there, while the invasion itself takes tens of seconds."""
     ct = CaseTables(tab, case)
     model = Model.build(ct, v, num)
     y0 = model.remap(y_from, _old_model(ct, ell_from, num))
+    # a time step that needs many Newton iterations is better cut than iterated
+    stepper = Model(ct=ct, grid=model.grid, M=model.M, num=dataclasses.replace(num, max_iter=PTC_MAX_ITER))
 
-    def step(carry, dt):
-        y, ok = carry
+    def cond(c):
+        _, dt, k, done = c
+        return (~done) & (k < PTC_MAX_STEPS) & (dt >= 1e-12)
+
+    def body(c):
+        y, dt, k, _ = c
         tr = Transient(gap_prev=model.fields(y)["gap"], out_prev=jnp.zeros(num.n_cells), dt=dt,
                        theta=jnp.asarray(1.0))
-        y_new, st = newton_solve(lambda z: model.residual(z, v, tr), y, tol=num.tol, max_iter=num.max_iter,
-                                 max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=model.linear_solver(v, tr))
-        good = st.converged & ok
-        return (jnp.where(good, y_new, y), good), None
+        y_new, st = newton_solve(lambda z: stepper.residual(z, v, tr), y, tol=num.tol, max_iter=PTC_MAX_ITER,
+                                 max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=stepper.linear_solver(v, tr))
+        ok = st.converged
+        done = ok & (dt >= PTC_DT_MAX)
+        dt_next = jnp.where(ok, jnp.minimum(PTC_GROW * dt, PTC_DT_MAX), PTC_CUT * dt)
+        return jnp.where(ok, y_new, y), dt_next, k + 1, done
 
-    dts = jnp.logspace(-6, 6, 49)
-    (y, ok), _ = jax.lax.scan(step, (y0, jnp.asarray(True)), dts)
+    init = (y0, jnp.asarray(PTC_DT0, dtype=y0.dtype), jnp.asarray(0), jnp.asarray(False))
+    y, _, _, _ = jax.lax.while_loop(cond, body, init)
     y, st = _solve(model, v, y)
     obs = observables(model, y, v)
     res = model.block_norms(model.residual(y, v))
@@ -195,8 +229,8 @@ def _pseudo_transient(case, tab, v, y_from, ell_from, num: Numerics):
 
 
 def _retry(case, tab, num, v_from, y_from, ell_from, v_to, levels=(4, 16)):
-    """Re-solve v_to by geometric sub-steps from a converged state at v_from, then by pseudo-transient
-    continuation; None if everything fails."""
+    """Re-solve v_to from a converged state at v_from by pseudo-transient continuation, then by geometric
+    sub-steps in speed; None if everything fails."""
     fixed = _pseudo_transient(case, tab, jnp.asarray(v_to, dtype=jnp.float64), y_from, ell_from, num)
     if bool(fixed[3].converged):
         return fixed
@@ -246,13 +280,24 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
 
 
 def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
+    """Retry the speeds whose Newton solve failed, in order: each from the last converged speed before it
+    (:func:`_retry`); after a repair the speeds beyond it are marched again from the repaired state (the
+    continuation had carried on from the older state) while any of them had failed."""
     conv = np.asarray(st.converged)
     if conv.all():
         return obs, ys, ells, st, res
     obs = jax.tree_util.tree_map(np.array, obs)
     ys, ells, res = np.array(ys), np.array(ells), np.array(res)
     it, cv, rn = np.array(st.iterations), conv.copy(), np.array(st.residual)
-    for k in np.flatnonzero(~conv):
+
+    def store(k, o, y, e, s, r):
+        for name in obs:
+            obs[name][k] = np.asarray(o[name])
+        ys[k], ells[k], res[k] = y, e, r
+        it[k], cv[k], rn[k] = s.iterations, s.converged, s.residual
+
+    while not cv.all():
+        k = int(np.flatnonzero(~cv)[0])
         prev = [j for j in range(k) if cv[j]]
         if prev:
             j = prev[-1]
@@ -264,14 +309,20 @@ def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
             raise ConvergenceError(
                 f"steady solve did not converge at speed v = {speeds[k]:.6g} m/s: "
                 f"max scaled residuals gap {res[k][0]:.3g}, Reynolds {res[k][1]:.3g}, load {res[k][2]:.3g} "
-                f"after {it[k]} Newton iterations, also with sub-stepping from v = {v_from:.6g} m/s",
+                f"after {it[k]} Newton iterations, also with pseudo-transient continuation and sub-stepping "
+                f"from v = {v_from:.6g} m/s",
                 speed=float(speeds[k]), residuals=res[k].tolist(),
             )
-        o, y, e, s, r = fixed
-        for name in obs:
-            obs[name][k] = np.asarray(o[name])
-        ys[k], ells[k], res[k] = y, e, r
-        it[k], cv[k], rn[k] = s.iterations, True, s.residual
+        store(k, *fixed)
+        rest = speeds[k + 1:]
+        if rest.size and not cv[k + 1:].all():
+            # padded to the full length (repeating the last speed: zero iterations) to reuse the compiled march
+            padded = np.concatenate([rest, np.repeat(rest[-1:], k + 1)])
+            o2, y2, e2, s2, r2 = _march_padded(case, tab, jnp.asarray(padded), jnp.asarray(ys[k]),
+                                               jnp.asarray(ells[k]), num)
+            for i in range(rest.size):
+                store(k + 1 + i, {name: o2[name][i] for name in obs}, y2[i], e2[i],
+                      jax.tree_util.tree_map(lambda a, i=i: a[i], s2), r2[i])
     from .newton import NewtonStatus
 
     return obs, ys, ells, NewtonStatus(cv, it, rn), res
