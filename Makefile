@@ -29,6 +29,8 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/tables.py
 	$(BIN)/python benchmarks/stribeck.py
+	$(BIN)/python benchmarks/transient.py
+	$(BIN)/python benchmarks/fit.py
 
 # the figure of every seed transient preset (Figs. 7-12, 16) into out/ (tens of minutes on 2 cores)
 figures: $(STAMP)

@@ -33,10 +33,10 @@ def bench(factor: int):
     f = lambda c: jnp.sum(ej.stribeck(c, sp, numerics=num).mu)  # noqa: E731
     params = ("tau_contact", "viscosity", "h_rms")
     t0 = time.perf_counter()
-    ej.value_and_grad(f, case, params)
+    ej.value_and_grad(f, case, params, jit=True)  # compiled forward + backward: the backward is not dispatched op by op
     g_first = time.perf_counter() - t0
     t0 = time.perf_counter()
-    _, g = ej.value_and_grad(f, case, params)
+    _, g = ej.value_and_grad(f, case, params, jit=True)
     jax.block_until_ready(g)
     g_wall = time.perf_counter() - t0
     return dict(cells=num.n_cells, compile_s=first - wall, wall_s=wall, newton_mean=float(its.mean()),

@@ -397,22 +397,16 @@ def test_transient_metric_forward_gradients_match_central_differences(ramp_run, 
         jax.vmap(lambda tau: metric(TRUTH.replace(tau_contact=tau)))(jnp.asarray([1e6, 2e6]))
 
 
-KNOWN_NAN = ("youngs_modulus", "radius", "load")
-
-
 @pytest.mark.slow
 def test_transient_metric_reverse_gradients_match_central_differences(ramp_metric):
-    """The same derivatives by reverse mode (``ej.grad``, adjoint through every step) against central
-    differences: finite and within 1e-4 relative for all six fields. Known bug (solvers/transient.py, not the
-    fitting layer): the adjoint returns NaN for youngs_modulus, radius and load on this start-up from rest; the
-    test xfails for exactly that (NaN in those fields only) and fails for anything else."""
+    """The same derivatives by reverse mode (``ej.grad``: the discrete adjoint through every step, with the
+    transposed Schur solve) against central differences: finite and within 1e-4 relative for all six fields.
+    (Until session 3 E, R and w gave NaN: the dry start's Hertz gap had √(X²−1) at X = 1 in a masked branch.)"""
     metric, fd = ramp_metric
     rev = ej.grad(metric, TRUTH, NAMES6)
     worst = {k: abs(float(rev[k]) * float(getattr(TRUTH, k)) - fd[k]) / abs(fd[k]) for k in NAMES6}
     print("transient: relative error of d(mean mu)/d ln x (ej.grad reverse) vs central differences:", worst)
     bad = [k for k in NAMES6 if not (np.isfinite(worst[k]) and worst[k] < 1e-4)]
-    if bad and set(bad) <= set(KNOWN_NAN) and not any(np.isfinite(worst[k]) for k in bad):
-        pytest.xfail(f"known bug: reverse mode through ej.transient gives NaN for {', '.join(bad)}")
     assert not bad, worst
 
 

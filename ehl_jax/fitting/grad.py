@@ -91,8 +91,22 @@ def value_and_grad(fn: Callable, case, params: Sequence[str], mode: str = "rever
         rest = {k: jnp.asarray(getattr(case, k), dtype=jnp.float64) for k in _NUMERIC if k not in params}
         shape = tuple((k, float(getattr(case, k))) for k in SHAPE_FIELDS if k not in _DIFFERENTIABLE_SHAPE)
         key = (shape, jax.tree_util.tree_structure(case))
-        return _compiled(fn, params, mode, key, _Template(case))(vals, rest)
-    return _differentiate(lambda v: fn(case.replace(**v)), vals, params, mode)
+        with _one_blas_thread(vals):
+            return _compiled(fn, params, mode, key, _Template(case))(vals, rest)
+    with _one_blas_thread(vals):
+        return _differentiate(lambda v: fn(case.replace(**v)), vals, params, mode)
+
+
+def _one_blas_thread(vals):
+    """One OpenBLAS thread while differentiating (the per-speed factorisations are small; on a busy 2-core CPU
+    threads only spin), unless called under a trace (then the caller decides)."""
+    import contextlib
+
+    if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(vals)):
+        return contextlib.nullcontext()
+    from ..solvers.transient import single_thread_blas
+
+    return single_thread_blas()
 
 
 class _Template:

@@ -224,7 +224,10 @@ class Model(eqx.Module):
         inside = X < 1.0
         p = pH * jnp.sqrt(jnp.clip(1.0 - X**2, 1e-6, 1.0))
         Xo = jnp.maximum(X, 1.0)
-        g_out = (a**2 / (2 * c.radius)) * (Xo * jnp.sqrt(Xo**2 - 1) - jnp.log(Xo + jnp.sqrt(Xo**2 - 1)))
+        # floored root: inside the Hertz zone (Xo = 1, masked below) √ has an infinite derivative, and reverse mode
+        # would multiply it by the zero cotangent of the masked branch (0·∞ = NaN in ∂/∂E*, R, w)
+        root = jnp.sqrt(jnp.maximum(Xo**2 - 1, 1e-30))
+        g_out = (a**2 / (2 * c.radius)) * (Xo * root - jnp.log(Xo + root))
         g_c = ct.gap_of(jnp.log(pH / ct.pressure_scale))
         lp_in = jnp.log(p / ct.pressure_scale)
         lp_out = ct.tab.log_pi_of_s_fn((g_c + g_out) / c.h_rms)

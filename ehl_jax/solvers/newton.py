@@ -1,4 +1,4 @@
-"""Damped Newton's method for F(y) = 0 with implicit differentiation (``jax.lax.custom_root``).
+"""Damped Newton's method for F(y; θ) = 0 with implicit differentiation (custom JVP at the root).
 
 * Dense Jacobian by forward-mode autodiff (the elastic block is dense anyway), LU solve.
 * Step control: the step is scaled so that no ln p_cont entry changes by more than ``max_dlog``; then
@@ -7,13 +7,18 @@
 * Convergence: max-norm of the scaled residual ≤ tol. The returned status says whether it converged, in how many
   iterations, and the final residual, so the caller can retry or report; the root itself is never NaN-poisoned
   silently (a failed solve returns its last finite iterate with ``converged = False``).
-* Gradients: the implicit function theorem, dy*/dθ = −J⁻¹ ∂F/∂θ, via ``lax.custom_root`` — never by unrolling.
+* Gradients: the implicit function theorem, dy*/dθ = −J⁻¹ ∂F/∂θ — never by unrolling. The iteration runs on
+  stop-gradient copies of the parameters; a custom JVP at the root (:func:`_at_root`) solves the tangent system
+  with the same structured factorisation the Newton steps use (``linsolve``), and JAX transposes that linear
+  solve for reverse mode. So one gradient costs one extra factorisation and one JVP of F per solve, not a dense
+  ``jacfwd`` Jacobian and a (2N+1)² LU.
 """
 
 from __future__ import annotations
 
 from typing import Callable, NamedTuple
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 
@@ -26,11 +31,46 @@ class NewtonStatus(NamedTuple):
     residual: jax.Array  # max-norm of the final scaled residual
 
 
-def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float, n_log: int,
-                 jac: Callable | None = None, chord: int = 4, linsolve: tuple | None = None):
-    """Solve F(y) = 0 from y0. ``n_log``: the first n_log entries are logarithms (step-limited); ``jac``: the
-    Jacobian function (default ``jax.jacfwd(F)``); ``linsolve``: ``(factor(y), solve(factors, b))`` for the
-    linear systems J(y)·d = b (default: LU of ``jac``, e.g. :meth:`Model.linear_solver`); ``chord``: most chord (simplified-Newton) steps per Jacobian.
+def _dense_linsolve(F):
+    def make(args):
+        def factor(y):
+            return jax.scipy.linalg.lu_factor(jax.jacfwd(F)(y, args))
+
+        return factor, jax.scipy.linalg.lu_solve
+
+    return make
+
+
+def _stop(tree):
+    return jax.tree_util.tree_map(lambda x: jax.lax.stop_gradient(x) if eqx.is_inexact_array(x) else x, tree)
+
+
+@eqx.filter_custom_jvp
+def _at_root(y, args, *, F, linsolve):
+    """Identity on the root y* of F(·; args); its JVP is the implicit function theorem."""
+    return y
+
+
+@_at_root.def_jvp
+def _at_root_jvp(primals, tangents, *, F, linsolve):
+    y, args = primals
+    _, t_args = tangents
+    if all(t is None for t in jax.tree_util.tree_leaves(t_args, is_leaf=lambda t: t is None)):
+        return y, None
+    t_args = jax.tree_util.tree_map(lambda a, t: jnp.zeros_like(a) if (t is None and eqx.is_inexact_array(a)) else t,
+                                    args, t_args, is_leaf=lambda t: t is None)
+    _, dF = eqx.filter_jvp(lambda a: F(y, a), (args,), (t_args,))
+    factor, solve = linsolve(args)
+    return y, -solve(factor(y), dF)  # linear in dF: JAX transposes it (triangular/tridiagonal solves) for grad
+
+
+def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_dlog: float, n_log: int,
+                 chord: int = 4, linsolve: Callable | None = None):
+    """Solve F(y, args) = 0 from y0; the root is differentiable in ``args`` (any pytree; its inexact arrays) by
+    the implicit function theorem. ``n_log``: the first n_log entries are logarithms (step-limited);
+    ``linsolve(args)`` → ``(factor(y), solve(factors, b))`` for the linear systems J(y)·d = b (default: LU of
+    ``jax.jacfwd(F)``; e.g. ``lambda a: Model.linear_solver(...)``), used by the Newton steps and by the tangent
+    solve; ``chord``: most chord (simplified-Newton) steps per Jacobian.
 
     Damping is affine covariant (Deuflhard's natural monotonicity test): a trial y + t·Δy is accepted when the
     simplified Newton correction Δ̄ = −J⁻¹F(y + tΔy), computed with the same LU factors, satisfies
@@ -39,17 +79,20 @@ def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float,
     and would otherwise dominate a residual-norm merit function and stall the iteration.
     """
 
-    jac_fn = jac if jac is not None else jax.jacfwd(F)
     if linsolve is None:
-        factor, lsolve = (lambda y: jax.scipy.linalg.lu_factor(jac_fn(y))), jax.scipy.linalg.lu_solve
-    else:
-        factor, lsolve = linsolve
+        linsolve = _dense_linsolve(F)
+    # the iteration sees no tangents (stop-gradient parameters): it is never differentiated or unrolled
+    args_c = _stop(args)
+    factor, lsolve = linsolve(args_c)
+
+    def Fc(y):
+        return F(y, args_c)
 
     def finite_norm(v):
         ok = jnp.all(jnp.isfinite(v))
         return jnp.where(ok, jnp.linalg.norm(v), jnp.inf)
 
-    def solve(_f, y_init):
+    def solve(y_init):
         def cond(c):
             y, r, it, stalled = c
             return (jnp.max(jnp.abs(r)) > tol) & (it < max_iter) & (~stalled)
@@ -67,7 +110,7 @@ def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float,
             ndy = jnp.linalg.norm(dy)
 
             def trial(t):
-                rt = F(y + t * dy)
+                rt = Fc(y + t * dy)
                 return rt, finite_norm(lsolve(lu, -rt))
 
             def ls_cond(s):
@@ -102,7 +145,7 @@ def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float,
                 d = lsolve(lu, -rc)
                 nd = finite_norm(d)
                 yt = yc + d
-                rt2 = F(yt)
+                rt2 = Fc(yt)
                 ok = (nd <= 0.5 * dprev) & jnp.all(jnp.isfinite(rt2))
                 return (jnp.where(ok, yt, yc), jnp.where(ok, rt2, rc), jnp.where(ok, nd, dprev), k + 1, ok)
 
@@ -111,16 +154,10 @@ def newton_solve(F: Callable, y0, *, tol: float, max_iter: int, max_dlog: float,
             y_new, r_new, _, _, _ = jax.lax.while_loop(ch_cond, ch_body, (y_new, r_new, ndy, jnp.asarray(0), go))
             return (y_new, r_new, it + 1, ~accept)
 
-        r0 = F(y_init)
+        r0 = Fc(y_init)
         y, r, it, stalled = jax.lax.while_loop(cond, body, (y_init, r0, jnp.asarray(0), jnp.asarray(False)))
         rn = jnp.where(jnp.all(jnp.isfinite(r)), jnp.max(jnp.abs(r)), jnp.inf)
-        # aux as floats: custom_root's JVP gives its aux int/bool zero tangents instead of float0 (JAX 0.10)
-        return y, NewtonStatus((rn <= tol).astype(y.dtype), it.astype(y.dtype), rn)
+        return y, NewtonStatus(rn <= tol, it.astype(jnp.int32), rn)
 
-    def tangent_solve(g, b):
-        return jnp.linalg.solve(jax.jacfwd(g)(b), b)
-
-    y, status = jax.lax.custom_root(F, y0, solve, tangent_solve, has_aux=True)
-    status = jax.tree_util.tree_map(jax.lax.stop_gradient, status)
-    status = NewtonStatus(status.converged > 0.5, status.iterations.astype(jnp.int32), status.residual)
-    return y, status
+    y, status = solve(jax.lax.stop_gradient(y0))
+    return _at_root(y, args, F=F, linsolve=linsolve), status

@@ -32,10 +32,27 @@ def _is_traced(*trees) -> bool:
     return any(isinstance(x, jax.core.Tracer) for t in trees for x in jax.tree_util.tree_leaves(t))
 
 
-def _solve(model: Model, v, guess):
+def _residual(y, args):
+    """F(y; model, v, tr): the residual as a pure function of the state and its parameters (for implicit diff)."""
+    model, v, tr = args
+    return model.residual(y, v, tr)
+
+
+def _linsolve(args):
+    model, v, tr = args
+    return model.linear_solver(v, tr)
+
+
+def solve_state(model: Model, v, guess, tr: Transient | None = None):
+    """Newton solve of the line-contact system at speed v (m/s), steady or (with ``tr``) one θ-method step;
+    differentiable in the model's case, v and tr by the implicit function theorem."""
     num = model.num
-    return newton_solve(lambda y: model.residual(y, v), guess, tol=num.tol, max_iter=num.max_iter,
-                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=model.linear_solver(v))
+    return newton_solve(_residual, guess, (model, v, tr), tol=num.tol, max_iter=num.max_iter,
+                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve)
+
+
+def _solve(model: Model, v, guess):
+    return solve_state(model, v, guess)
 
 
 def _old_model(ct, ell, num):
@@ -213,8 +230,7 @@ def _pseudo_transient(case, tab, v, y_from, ell_from, num: Numerics):
         y, dt, k, _ = c
         tr = Transient(gap_prev=model.fields(y)["gap"], out_prev=jnp.zeros(num.n_cells), dt=dt,
                        theta=jnp.asarray(1.0))
-        y_new, st = newton_solve(lambda z: stepper.residual(z, v, tr), y, tol=num.tol, max_iter=PTC_MAX_ITER,
-                                 max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=stepper.linear_solver(v, tr))
+        y_new, st = solve_state(stepper, v, y, tr)
         ok = st.converged
         done = ok & (dt >= PTC_DT_MAX)
         dt_next = jnp.where(ok, jnp.minimum(PTC_GROW * dt, PTC_DT_MAX), PTC_CUT * dt)

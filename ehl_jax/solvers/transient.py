@@ -37,7 +37,7 @@ Error estimate (``error_check=True``): the window of ERROR_WINDOW steps ending a
 Richardson-scaled by 2^p/(2^p − 1), is reported in ``result.error_estimate`` (absolute and relative to max|μ|).
 On the seed's Fig. 7 and 9 runs it matched the change of μ under halving all steps of the run to within 20 %.
 
-Performance: the per-step LU of the dense (2N+1)² Jacobian dominates. On a busy 2-core CPU scipy's OpenBLAS
+Performance: the per-step factorisation (the Schur complement's (N+1)² LU, :meth:`Model.linear_solver`) dominates. On a busy 2-core CPU scipy's OpenBLAS
 threads spin (a 201×201 LU took 125 ms instead of 0.7 ms), so :func:`transient` runs with one BLAS thread
 (:func:`single_thread_blas`; set ``OPENBLAS_NUM_THREADS`` to override).
 
@@ -48,7 +48,7 @@ Differentiable: ``jax.grad`` of e.g. the mean μ with respect to the case's nume
 works through the whole run (outside ``jax.jit``; pass ``time_grid=`` and ``length_scale=`` from a first run so
 that the perturbed runs of a finite-difference check use the same grids). Each step's solution is differentiated
 implicitly, never by unrolling Newton: reverse mode is the discrete adjoint of every chunk (:func:`_chunk_diff`:
-λ = J⁻ᵀȳ with the structured Jacobian at the stored converged state, then −(∂F/∂θ)ᵀλ — the implicit-function
+λ = J⁻ᵀȳ by the transposed Schur solve at the stored converged state, then −(∂F/∂θ)ᵀλ — the implicit-function
 theorem step by step), which stores only the states, O(steps × N) memory, and never re-runs Newton; forward mode
 (``jax.jvp``) uses the custom JVP of each step (dy = −J⁻¹ ∂F/∂θ dθ). The scan body is ``jax.checkpoint``-ed, so
 reverse mode through the plain scan (e.g. inside a user's own ``jax.vjp`` of :func:`_chunk`) is bounded too.
@@ -81,8 +81,7 @@ from ..line_contact.elasticity import influence_matrix
 from ..line_contact.grid import Numerics, length_scale, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
-from .newton import newton_solve
-from .steady import SteadyState, _anonymous
+from .steady import SteadyState, _anonymous, solve_state
 
 __all__ = [
     "METHODS",
@@ -426,32 +425,12 @@ def _model(case, tab, ell, num) -> Model:
     return Model(ct=CaseTables(tab, case), grid=grid, M=influence_matrix(grid), num=num)
 
 
-def _newton(model: Model, v, tr, guess):
-    num = model.num
-    return newton_solve(lambda y: model.residual(y, v, tr), guess, tol=num.tol, max_iter=num.max_iter,
-                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=model.linear_solver(v, tr))
-
-
-@jax.custom_jvp
 def _step_solve(model, v, tr, guess):
     """One implicit step: y* with F(y*; model, v, tr) = 0, and the status as floats [converged, iterations,
-    residual]. Differentiated implicitly with the structured Jacobian (custom JVP; transposable for reverse
-    mode)."""
-    y, st = _newton(model, v, tr, jax.lax.stop_gradient(guess))
-    y = jax.lax.stop_gradient(y)
+    residual]. Differentiated implicitly (:func:`ehl_jax.solvers.newton.newton_solve`: the tangent system is
+    solved with the same Schur factorisation as the Newton steps; reverse mode transposes it)."""
+    y, st = solve_state(model, v, jax.lax.stop_gradient(guess), tr)
     return y, jnp.stack([st.converged.astype(y.dtype), st.iterations.astype(y.dtype), st.residual])
-
-
-@_step_solve.defjvp
-def _step_solve_jvp(primals, tangents):
-    model, v, tr, guess = primals
-    dmodel, dv, dtr, _ = tangents
-    y, st = _step_solve(model, v, tr, guess)
-    J = model.jacobian(y, v, tr)
-    _, dF = jax.jvp(lambda m, s, r: m.residual(y, s, r), (model, v, tr), (dmodel, dv, dtr))
-    lu = jax.scipy.linalg.lu_factor(J)
-    dy = -jax.scipy.linalg.lu_solve(lu, dF)
-    return (y, st), (dy, jnp.zeros_like(st))
 
 
 def _boundary(model: Model, F, v):
@@ -538,7 +517,7 @@ def _chunk(case, tab, ell, carry, xs, num):
 @partial(jax.custom_vjp, nondiff_argnums=(5,))
 def _chunk_diff(case, tab, ell, carry, xs, num):
     """:func:`_chunk` with a hand-written reverse mode (the discrete adjoint): for each step, backwards,
-    λ = J⁻ᵀ ȳ with the structured Jacobian J = ∂F/∂y at the converged state, and the cotangents of the case and of
+    λ = J⁻ᵀ ȳ with the Newton steps' structured (Schur) factorisation of J = ∂F/∂y at the converged state, and the cotangents of the case and of
     the previous carry are −(∂F/∂·)ᵀλ (implicit function theorem). Newton is never differentiated or re-run, so
     the backward pass costs about one forward step per step and stores only the states (O(steps × N))."""
     return _chunk(case, tab, ell, carry, xs, num)
@@ -595,8 +574,9 @@ def _chunk_adjoint(case, tab, ell, carry, xs, ys, st, gs, os_, c_carry, c_ys, c_
         ybar = cy + cy_o + y_p
         model = _model(case, tab, ell, num)
         tr = tr_of(x, g, gp, o)
-        J = model.jacobian(y1, v, tr)
-        lam = jax.scipy.linalg.lu_solve(jax.scipy.linalg.lu_factor(J), ybar, trans=1)
+        factor, solve = model.linear_solver(v, tr)
+        f = factor(y1)
+        (lam,) = jax.linear_transpose(lambda b: solve(f, b), ybar)(ybar)  # λ = J⁻ᵀȳ, the Newton factorisation
 
         def F(cs, g_, gp_, o_):
             return _model(cs, tab, ell, num).residual(y1, v, tr_of(x, g_, gp_, o_))

@@ -1,0 +1,74 @@
+"""Newton's method with implicit differentiation (solvers/newton.py): the root's derivatives against closed forms,
+forward against reverse mode (dot-product test: reverse mode is JAX's transpose of the structured tangent solve),
+the Schur tangent solve against the dense LU on the line-contact model, and vmap against a loop."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ehl_jax as ej
+from ehl_jax.line_contact.model import Model
+from ehl_jax.solvers.newton import newton_solve
+from ehl_jax.solvers.steady import solve_state
+from ehl_jax.tabulate import CaseTables, table_for
+
+
+def _toy(theta):
+    """y = (√θ0, θ1 √θ0): the root of F(y; θ) = (y0² − θ0, y1 − θ1 y0), solved from (1, 0)."""
+    F = lambda y, th: jnp.stack([y[0] ** 2 - th[0], y[1] - th[1] * y[0]])  # noqa: E731
+    y, st = newton_solve(F, jnp.array([1.0, 0.0]), theta, tol=1e-13, max_iter=50, max_dlog=2.0, n_log=0)
+    return y, st
+
+
+def test_root_derivatives_are_the_closed_form():
+    th = jnp.array([2.0, 3.0])
+    y, st = _toy(th)
+    assert bool(st.converged)
+    s = np.sqrt(2.0)
+    np.testing.assert_allclose(y, [s, 3.0 * s], rtol=1e-13)
+    exact = np.array([[0.5 / s, 0.0], [3.0 * 0.5 / s, s]])  # ∂y/∂θ
+    np.testing.assert_allclose(jax.jacfwd(lambda t: _toy(t)[0])(th), exact, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(jax.jacrev(lambda t: _toy(t)[0])(th), exact, rtol=1e-12, atol=1e-15)
+    ths = jnp.array([[2.0, 3.0], [5.0, -1.0], [0.5, 0.25]])
+    batched = jax.vmap(jax.grad(lambda t: jnp.sum(_toy(t)[0])))(ths)
+    looped = np.stack([jax.grad(lambda t: jnp.sum(_toy(t)[0]))(t) for t in ths])
+    np.testing.assert_allclose(batched, looped, rtol=1e-13)
+
+
+def test_the_status_has_no_derivative():
+    g = jax.grad(lambda t: _toy(t)[1].residual + jnp.sum(_toy(t)[0]))(jnp.array([2.0, 3.0]))
+    np.testing.assert_allclose(g, jax.grad(lambda t: jnp.sum(_toy(t)[0]))(jnp.array([2.0, 3.0])), rtol=1e-14)
+
+
+CASE = ej.Case.preset("default")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("v", [2e-3, -2e-3])
+def test_structured_tangent_solve_matches_dense_and_its_transpose(v):
+    """d y*/dθ for θ = (τ1, η, h_rms, E, load) on a 40-cell model: Schur tangent solve = dense LU (1e-9), and
+    ⟨ȳ, (∂y*/∂θ)·θ̇⟩ = ⟨(∂y*/∂θ)ᵀȳ, θ̇⟩ (reverse mode, JAX's transpose of the Schur solve) to 1e-10.
+    (Slow only for its three compiles; the default suite checks gradients against finite differences.)"""
+    tab = table_for(CASE)
+    names = ("tau_contact", "viscosity", "h_rms", "youngs_modulus", "load")
+    x0 = jnp.asarray([float(getattr(CASE, k)) for k in names])
+
+    def root(x, solver):
+        case = CASE.replace(name="", **{k: x[i] for i, k in enumerate(names)})
+        model = Model.build(CaseTables(tab, case), abs(v), ej.Numerics(n_cells=40, linear_solver=solver))
+        y, st = solve_state(model, jnp.asarray(v), jax.lax.stop_gradient(model.dry_guess()))
+        return y, st.converged
+
+    rng = np.random.default_rng(0)
+    xdot = jnp.asarray(rng.standard_normal(5)) * x0
+    jv, ok = {}, {}
+    for s in ("schur", "dense"):
+        (_, ok[s]), (jv[s], _) = jax.jit(lambda x, s=s: jax.jvp(lambda z: root(z, s), (x,), (xdot,)))(x0)
+    assert bool(ok["schur"]) and bool(ok["dense"])
+    scale = float(jnp.max(jnp.abs(jv["dense"])))
+    np.testing.assert_allclose(jv["schur"], jv["dense"], rtol=0, atol=1e-9 * scale)
+    ybar = jnp.asarray(rng.standard_normal(jv["schur"].size))
+    (xbar,) = jax.jit(lambda x: jax.vjp(lambda z: root(z, "schur")[0], x)[1](ybar))(x0)
+    lhs, rhs = float(ybar @ jv["schur"]), float(xbar @ xdot)
+    assert lhs == pytest.approx(rhs, rel=1e-10)
