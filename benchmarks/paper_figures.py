@@ -2,15 +2,16 @@
 
 Each preset is run once, writing what ``ehl-jax transient PRESET --out out/PRESET`` writes (``transient.csv``,
 ``fields.npz``, ``transient.png``, ``case.json`` and, for the accelerate–decelerate presets of Figs. 10–12,
-``transient_stribeck.png``: μ and min gap against log|v| over the steady — here quasi-steady — curve with arrows
+``transient_stribeck.png``: μ and min gap against log|v| over the steady Stribeck curve with arrows
 for the time direction); then one combined figure per seed figure, as the seed overlays its curves:
 
 * ``fig7.png`` (2 ms and 50 ms ramps; time from the start of the second ramp, as the seed shifts its red curve),
   ``fig8.png`` (3 µm and 1 µm), ``fig9.png`` (both surfaces), ``fig16.png``: the five panels against time;
-* ``fig10.png``, ``fig11.png``: μ and min gap against log|v| for a = 0.02, 0.1, 0.5 m/s² over the quasi-steady
-  curve; ``fig12.png``: μ against log|v| in four panels (R = 2.5 mm / 2.5 cm, σ_f = 10 / 1 MPa).
+* ``fig10.png``, ``fig11.png``: μ and min gap against log|v| for a = 0.02, 0.1, 0.5 m/s² over the steady
+  Stribeck curve (the seed's a = 0); ``fig12.png``: μ against log|v| in four panels (R = 2.5 mm / 2.5 cm, σ_f = 10 / 1 MPa).
 
-The quasi-steady curve of each case (``ehl_jax.cli.quasi_steady_curve``) is computed once and shared. A summary
+The steady curve of each case (``ehl_jax.cli._steady_overlay``: the Stribeck curve, or a quasi-steady run where
+that fails) is computed once and shared. A summary
 (files, steps, wall times) goes to ``out/figures.json``.
 
 Usage: ``python benchmarks/paper_figures.py [--out out] [--cells N] [--only fig9 fig10 ...]``

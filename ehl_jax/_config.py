@@ -1,5 +1,29 @@
-"""Global JAX configuration: ehl-jax computes in float64 throughout."""
+"""Global JAX configuration: ehl-jax computes in float64 throughout.
+
+Compiled programs are kept on disk (JAX's persistent compilation cache) in ``$EHL_JAX_CACHE/xla`` (default
+``~/.cache/ehl_jax/xla``): the solvers' programs take 40–150 s to compile on a 2-core CPU, and every CLI call is a
+new process. Only when the user has not configured a JAX cache directory already; ``EHL_JAX_XLA_CACHE=0`` turns
+it off.
+"""
+
+import os
+from pathlib import Path
 
 import jax
 
 jax.config.update("jax_enable_x64", True)
+
+
+def _persistent_cache():
+    if os.environ.get("EHL_JAX_XLA_CACHE", "1") == "0" or jax.config.jax_compilation_cache_dir:
+        return
+    root = Path(os.environ.get("EHL_JAX_CACHE", Path.home() / ".cache" / "ehl_jax"))
+    try:
+        (root / "xla").mkdir(parents=True, exist_ok=True)
+    except OSError:  # read-only home: compile every time
+        return
+    jax.config.update("jax_compilation_cache_dir", str(root / "xla"))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+_persistent_cache()

@@ -23,8 +23,8 @@ class TransientPreset:
     t_end: float
     window: tuple | None = None
     case_overrides: dict = field(default_factory=dict)
-    #: the curve under an accelerate–decelerate plot: "steady" (the Stribeck curve of ``ehl_jax.stribeck``) or
-    #: "quasi-steady" (a run at 1e-4 m/s² per m/s of v_max, where the steady solver does not converge)
+    #: the curve under an accelerate–decelerate plot: "steady" (the Stribeck curve of ``ehl_jax.stribeck``; the
+    #: CLI falls back to a quasi-steady run if it fails) or "quasi-steady" (a run at 1e-4 m/s² per m/s of v_max)
     overlay: str = "steady"
 
     def load_case(self):
@@ -47,10 +47,12 @@ def _ramp(t0: float) -> MultiRamp:
 
 _RAMP_NOTE = (" MultiRamp t1 - t0 = 2 s, t2 = t1 (jump to rest), t3 - t2 = 10 s; v_max = 1 m/s assumed for Fig. 7"
               " (not stated); run from the rough-Hertz state through the whole history, window around t3.")
-_SQUEEZE_NOTE = (" AccelDecel 0 -> 1 m/s -> 0 from the rough-Hertz state; plotted against log|v| over a quasi-steady"
-                 " curve (a = 1e-4 m/s^2: the steady solver does not converge for this percolated contact). The"
-                 " squeezed-in fluid invades the contact cell by cell: the plateau end converges slowly with the grid"
-                 " (quasi-steady: 0.041, 0.006 m/s on 80, 320 cells; a = 0.5: 0.134, 0.085 m/s).")
+_SQUEEZE_NOTE = (" AccelDecel 0 -> 1 m/s -> 0 from the rough-Hertz state; plotted against log|v| over the steady"
+                 " Stribeck curve (the seed's a = 0; on this percolated contact the steady solver needs its"
+                 " pseudo-transient repair where the fluid floods the closed centre, ~3.5e-3 m/s for R = 2.5 mm on"
+                 " 320 cells). The squeezed-in fluid invades the contact cell by cell: the plateau end converges"
+                 " slowly with the grid (quasi-steady run, a = 1e-4: 0.041, 0.006 m/s on 80, 320 cells; a = 0.5:"
+                 " 0.134, 0.085 m/s).")
 
 PRESETS: dict[str, TransientPreset] = {
     "fig7-ramp-2ms": TransientPreset(
@@ -73,35 +75,35 @@ PRESETS: dict[str, TransientPreset] = {
         "seed-3um", Sinus(amplitude=1.0, frequency=1.0), 2.0),
     "fig10-a0.02": TransientPreset(
         "Seed Fig. 10: IFAS R = 2.5 mm, sigma_f = 10 MPa, a = 0.02 m/s^2." + _SQUEEZE_NOTE, "ifas-R2.5mm-sf10",
-        AccelDecel(0.02, 1.0), 100.0, overlay="quasi-steady"),
+        AccelDecel(0.02, 1.0), 100.0),
     "fig10-a0.1": TransientPreset(
         "Seed Fig. 10: IFAS R = 2.5 mm, sigma_f = 10 MPa, a = 0.1 m/s^2." + _SQUEEZE_NOTE, "ifas-R2.5mm-sf10",
-        AccelDecel(0.1, 1.0), 20.0, overlay="quasi-steady"),
+        AccelDecel(0.1, 1.0), 20.0),
     "fig10-a0.5": TransientPreset(
         "Seed Fig. 10: IFAS R = 2.5 mm, sigma_f = 10 MPa, a = 0.5 m/s^2." + _SQUEEZE_NOTE, "ifas-R2.5mm-sf10",
-        AccelDecel(0.5, 1.0), 4.0, overlay="quasi-steady"),
+        AccelDecel(0.5, 1.0), 4.0),
     "fig11-a0.02": TransientPreset(
         "Seed Fig. 11: IFAS R = 2.5 cm, sigma_f = 10 MPa, a = 0.02 m/s^2." + _SQUEEZE_NOTE, "ifas-R2.5cm-sf10",
-        AccelDecel(0.02, 1.0), 100.0, overlay="quasi-steady"),
+        AccelDecel(0.02, 1.0), 100.0),
     "fig11-a0.1": TransientPreset(
         "Seed Fig. 11: IFAS R = 2.5 cm, sigma_f = 10 MPa, a = 0.1 m/s^2." + _SQUEEZE_NOTE, "ifas-R2.5cm-sf10",
-        AccelDecel(0.1, 1.0), 20.0, overlay="quasi-steady"),
+        AccelDecel(0.1, 1.0), 20.0),
     "fig11-a0.5": TransientPreset(
         "Seed Fig. 11: IFAS R = 2.5 cm, sigma_f = 10 MPa, a = 0.5 m/s^2." + _SQUEEZE_NOTE, "ifas-R2.5cm-sf10",
-        AccelDecel(0.5, 1.0), 4.0, overlay="quasi-steady"),
+        AccelDecel(0.5, 1.0), 4.0),
     "fig12-R2.5mm-sf10": TransientPreset(
         "Seed Fig. 12a: R = 2.5 mm, sigma_f = 10 MPa, a = 0.1 m/s^2 (the seed overlays all accelerations; 0.1 chosen)."
-        + _SQUEEZE_NOTE, "ifas-R2.5mm-sf10", AccelDecel(0.1, 1.0), 20.0, overlay="quasi-steady"),
+        + _SQUEEZE_NOTE, "ifas-R2.5mm-sf10", AccelDecel(0.1, 1.0), 20.0),
     "fig12-R2.5cm-sf10": TransientPreset(
         "Seed Fig. 12b: R = 2.5 cm, sigma_f = 10 MPa, a = 0.1 m/s^2 (0.1 chosen)." + _SQUEEZE_NOTE,
-        "ifas-R2.5cm-sf10", AccelDecel(0.1, 1.0), 20.0, overlay="quasi-steady"),
+        "ifas-R2.5cm-sf10", AccelDecel(0.1, 1.0), 20.0),
     "fig12-R2.5mm-sf1": TransientPreset(
         "Seed Fig. 12c: R = 2.5 mm, sigma_f = 1 MPa, a = 0.1 m/s^2 (0.1 chosen). The seed finds a friction peak"
         " replacing the plateau; not reproduced with the printed spectrum (percolated centre: no thin films to shear)."
-        + _SQUEEZE_NOTE, "ifas-R2.5mm-sf1", AccelDecel(0.1, 1.0), 20.0, overlay="quasi-steady"),
+        + _SQUEEZE_NOTE, "ifas-R2.5mm-sf1", AccelDecel(0.1, 1.0), 20.0),
     "fig12-R2.5cm-sf1": TransientPreset(
         "Seed Fig. 12d: R = 2.5 cm, sigma_f = 1 MPa, a = 0.1 m/s^2 (0.1 chosen)." + _SQUEEZE_NOTE,
-        "ifas-R2.5cm-sf1", AccelDecel(0.1, 1.0), 20.0, overlay="quasi-steady"),
+        "ifas-R2.5cm-sf1", AccelDecel(0.1, 1.0), 20.0),
     "fig16-fzj": TransientPreset(
         "Seed Fig. 16 ('fzj'): R = 1 mm, E* = 3.95 MPa, w = 117 N/m, sigma_f = 1 MPa, H = 1; alternating sinus with"
         " stroke d = 0.1 m in T = 0.1 s read as half a sine period: f = 5 Hz, V = pi d/(2T) = 1.571 m/s (spec §10.3,"

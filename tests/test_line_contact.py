@@ -27,10 +27,14 @@ CONFIGS = [("upwind2", 2e-3, False), ("upwind2", -2e-3, True), ("upwind2", 0.0, 
            ("central", 2e-3, False)]
 
 
-def test_structured_jacobian_and_schur_solve():
+@pytest.mark.parametrize("config", [CONFIGS[0], CONFIGS[1], *[pytest.param(c, marks=pytest.mark.slow)
+                                                                for c in CONFIGS[2:]]])
+def test_structured_jacobian_and_schur_solve(config):
+    """(The default suite runs upwind2 forward steady and reverse transient; v = 0, upwind, central are slow: one
+    compile each.)"""
     rng = np.random.default_rng(1)
     ct = CaseTables(table_for(CASE), CASE.replace(name=""))
-    for couette, v, transient in CONFIGS:
+    for couette, v, transient in [config]:
         models = [Model.build(ct, v, ej.Numerics(n_cells=40, couette=couette, linear_solver=s))
                   for s in ("schur", "dense")]
         model = models[0]

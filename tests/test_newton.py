@@ -28,17 +28,18 @@ def test_root_derivatives_are_the_closed_form():
     s = np.sqrt(2.0)
     np.testing.assert_allclose(y, [s, 3.0 * s], rtol=1e-13)
     exact = np.array([[0.5 / s, 0.0], [3.0 * 0.5 / s, s]])  # ∂y/∂θ
-    np.testing.assert_allclose(jax.jacfwd(lambda t: _toy(t)[0])(th), exact, rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(jax.jacrev(lambda t: _toy(t)[0])(th), exact, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(jax.jit(jax.jacfwd(lambda t: _toy(t)[0]))(th), exact, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(jax.jit(jax.jacrev(lambda t: _toy(t)[0]))(th), exact, rtol=1e-12, atol=1e-15)
     ths = jnp.array([[2.0, 3.0], [5.0, -1.0], [0.5, 0.25]])
-    batched = jax.vmap(jax.grad(lambda t: jnp.sum(_toy(t)[0])))(ths)
-    looped = np.stack([jax.grad(lambda t: jnp.sum(_toy(t)[0]))(t) for t in ths])
+    g = jax.grad(lambda t: jnp.sum(_toy(t)[0]))
+    batched = jax.jit(jax.vmap(g))(ths)
+    looped = np.stack([jax.jit(g)(t) for t in ths])
     np.testing.assert_allclose(batched, looped, rtol=1e-13)
 
 
 def test_the_status_has_no_derivative():
-    g = jax.grad(lambda t: _toy(t)[1].residual + jnp.sum(_toy(t)[0]))(jnp.array([2.0, 3.0]))
-    np.testing.assert_allclose(g, jax.grad(lambda t: jnp.sum(_toy(t)[0]))(jnp.array([2.0, 3.0])), rtol=1e-14)
+    g = jax.jit(jax.grad(lambda t: _toy(t)[1].residual + jnp.sum(_toy(t)[0])))(jnp.array([2.0, 3.0]))
+    np.testing.assert_allclose(g, [0.5 / np.sqrt(2.0) * (1.0 + 3.0), np.sqrt(2.0)], rtol=1e-12)
 
 
 CASE = ej.Case.preset("default")

@@ -339,7 +339,7 @@ def _ifas(case_name, a):
     return _IFAS_RUNS[key]
 
 
-QS = 1e-4  # quasi-steady acceleration (m/s²): the steady solver does not converge on these percolated contacts
+QS = 1e-4  # quasi-steady acceleration (m/s²): the slow-limit reference on the same fixed transient grid
 
 
 def _branches(r):
