@@ -36,6 +36,7 @@ from ..case import FIELDS, SHAPE_FIELDS
 from ..errors import ConvergenceError, EhlError, InputFileError, ParameterError
 from ..line_contact.grid import Numerics
 from .data import RigData, TimeSeriesData, load_rig_data
+from .grad import _one_blas_thread
 
 __all__ = ["DIFF_FIELDS", "FitResult", "fit", "model_stribeck", "stribeck_jvp", "stribeck_path", "timeseries_jvp"]
 
@@ -114,18 +115,6 @@ def stribeck_path(speeds, lead_in: int = 2, max_ratio: float = 10.0 ** 0.5, min_
     return np.asarray(pts), idx
 
 
-def _one_blas_thread():
-    """One OpenBLAS thread while solving (the per-speed LUs are small; on a busy CPU multi-threaded BLAS spins and
-    was measured >10× slower) — the transient solver's helper, or nothing where it is unavailable."""
-    try:
-        from ..solvers.transient import single_thread_blas
-    except ImportError:  # pragma: no cover
-        import contextlib
-
-        return contextlib.nullcontext()
-    return single_thread_blas()
-
-
 def _table(case, tables):
     """The :class:`~ehl_jax.tabulate.Tables` to use (a CaseTables from ``ej.tables`` is unwrapped)."""
     from ..tabulate import CaseTables, table_for
@@ -158,7 +147,7 @@ def stribeck_jvp(case, speeds, params: Sequence[str] = (), numerics: Numerics | 
     path, idx = stribeck_path(speeds)
     T = _tangents(case, params) if params else np.zeros((1, len(DIFF_FIELDS)))
     try:
-        with _one_blas_thread():
+        with _one_blas_thread(()):
             y, dy = _stribeck_jvp(_anonymous(case), tab, jnp.asarray(path), jnp.asarray(T), num)
             y, dy = np.asarray(y), np.asarray(dy)
     except EhlError:

@@ -98,8 +98,8 @@ def value_and_grad(fn: Callable, case, params: Sequence[str], mode: str = "rever
 
 
 def _one_blas_thread(vals):
-    """One OpenBLAS thread while differentiating (the per-speed factorisations are small; on a busy 2-core CPU
-    threads only spin), unless called under a trace (then the caller decides)."""
+    """One OpenBLAS thread while differentiating or fitting (the per-speed factorisations are small; on a busy
+    2-core CPU threads only spin), unless ``vals`` holds tracers (then the caller decides)."""
     import contextlib
 
     if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(vals)):
