@@ -28,6 +28,13 @@ def influence_matrix(grid):
     return col(X[:, None]) - col(jnp.zeros((1, 1)))
 
 
+def unit_influence_matrix(num):
+    """The influence matrix of every grid of ``num``: M is built from x/ℓ, which does not depend on ℓ."""
+    from .grid import make_grid
+
+    return influence_matrix(make_grid(jnp.asarray(1.0), num))
+
+
 def elastic_gap(u0, p0, grid, M, case):
     """Right-hand side of eq. (4) at the cell centres, m."""
     return u0 + grid.x**2 / (2.0 * case.radius) - (2.0 * grid.ell / (jnp.pi * case.e_star)) * (M @ p0)

@@ -25,6 +25,43 @@ from .grid import Grid, Numerics, length_scale, make_grid
 from .reynolds import face_fluxes, fischer_burmeister, net_outflow
 
 
+def _thomas_t(lo, di, up, B, b):
+    """Solve Aᵀ [Z, z] = [B, b] for the tridiagonal A (lo[i] = A[i, i−1], di, up[i] = A[i, i+1]) by the Thomas
+    algorithm without pivoting (A must be diagonally dominant), sweeping over the rows of B (contiguous)."""
+    # Aᵀ has sub-diagonal up[i−1] and super-diagonal lo[i+1]
+    sub = jnp.concatenate([jnp.zeros(1), up[:-1]])
+    sup = jnp.concatenate([lo[1:], jnp.zeros(1)])
+
+    def fwd(carry, inp):
+        cp, zp, zbp = carry
+        a, d, c_, r, rb = inp
+        den = d - a * cp
+        cn = c_ / den
+        return (cn, (r - a * zp) / den, (rb - a * zbp) / den), (cn, (r - a * zp) / den, (rb - a * zbp) / den)
+
+    init = (jnp.zeros(()), jnp.zeros(B.shape[1]), jnp.zeros(()))
+    _, (cs, zs, zbs) = jax.lax.scan(fwd, init, (sub, di, sup, B, b))
+
+    def bwd(carry, inp):
+        yn, ybn = carry
+        c_, z, zb = inp
+        y, yb = z - c_ * yn, zb - c_ * ybn
+        return (y, yb), (y, yb)
+
+    _, (Z, z) = jax.lax.scan(bwd, (jnp.zeros(B.shape[1]), jnp.zeros(())), (cs, zs, zbs), reverse=True)
+    return Z, z
+
+
+def _lu_solve_t(lu, iperm, b):
+    """x with Aᵀx = b from the LU factors of A (P A = L U; iperm the inverse of P's row permutation): Uᵀ Lᵀ P x = b.
+    The triangular solves take luᵀ (lower triangle Uᵀ, strict upper Lᵀ): LAPACK wants column-major operands, and the
+    column-major luᵀ is the row-major lu, so XLA passes it without the N² transposing copy it makes for lu itself
+    (8× faster at 321²). A gather, not a scatter, applies Pᵀ, so that JAX can transpose the solve (reverse mode)."""
+    luT = lu.T
+    x = jax.lax.linalg.triangular_solve(luT, b[:, None], left_side=True, lower=True)
+    x = jax.lax.linalg.triangular_solve(luT, x, left_side=True, lower=False, unit_diagonal=True)
+    return x[iperm, 0]
+
 class Transient(eqx.Module):
     """Time-step data for the θ-method: ū^n, net outflow^n, Δt and θ (1 = implicit Euler, ½ = Crank–Nicolson)."""
 
@@ -43,9 +80,11 @@ class Model(eqx.Module):
     num: Numerics = eqx.field(static=True)
 
     @classmethod
-    def build(cls, ct, speed_for_grid, num: Numerics):
+    def build(cls, ct, speed_for_grid, num: Numerics, M=None):
+        """The model on the grid of ``speed_for_grid`` (m/s). ``M``: the influence matrix, if already at hand — it
+        depends on the grid only through x/ℓ, i.e. on ``num`` alone (:func:`unit_influence_matrix`)."""
         grid = make_grid(length_scale(ct.case, speed_for_grid), num)
-        return cls(ct=ct, grid=grid, M=influence_matrix(grid), num=num)
+        return cls(ct=ct, grid=grid, M=influence_matrix(grid) if M is None else M, num=num)
 
     @property
     def n(self) -> int:
@@ -116,7 +155,10 @@ class Model(eqx.Module):
 
         def colour_cols(fun, x0, b):
             nc = 2 * b + 1
-            cols = jnp.stack([jax.jvp(fun, (x0,), ((idx % nc == m).astype(x0.dtype),))[1] for m in range(nc)])
+            seeds = (idx[None, :] % nc == jnp.arange(nc)[:, None]).astype(x0.dtype)
+            # one linearisation, its JVP vmapped over the colour seeds: the primal rows are evaluated once
+            _, f_jvp = jax.linearize(fun, x0)
+            cols = jax.vmap(f_jvp)(seeds)
             # diagonal o (J[i, i+o]) for o = −b … b, each of length n (entries past the ends are zero)
             return [jnp.where((idx + o >= 0) & (idx + o < n), cols[(idx + o) % nc, idx], 0.0) for o in range(-b, b + 1)]
 
@@ -178,10 +220,14 @@ class Model(eqx.Module):
                 out = out + d * jnp.roll(x, -o, axis=0)  # entries past the ends have d = 0
             return out
 
-        def band_rmul(Y, dl_diags, b_):  # Y @ J_rl: column j = Σ_o Y[:, j−o] d_o[j−o]
-            out = jnp.zeros_like(Y)
+        def band_tmul(Z, dl_diags, b_):  # J_rlᵀ Z: row j = Σ_o d_o[j−o] Z[j−o, :] (row shifts of a padded copy)
+            N = Z.shape[0]
+            pad = ((b_, b_),) + ((0, 0),) * (Z.ndim - 1)
+            Zp = jnp.pad(Z, pad)
+            out = 0.0
             for o, d in zip(range(-b_, b_ + 1), dl_diags):
-                out = out + jnp.roll(Y * d[None, :], o, axis=1)
+                dp = jnp.pad(d, (b_, b_))[b_ - o : b_ - o + N]
+                out = out + Zp[b_ - o : b_ - o + N] * (dp[:, None] if Z.ndim > 1 else dp)
             return out
 
         b_ = 2 if self.num.couette == "upwind2" else 1
@@ -189,20 +235,24 @@ class Model(eqx.Module):
         def factor(y):
             B = self._blocks(y, v, tr)
             lo, di, up = B["rp"]
-            # [Y, w] = [M, a_p] (∂R/∂P)⁻¹ by one transposed tridiagonal solve (N+1 right-hand sides)
+            # Z = Yᵀ = (∂R/∂P)⁻ᵀ Mᵀ and w = (∂R/∂P)⁻ᵀ a_p by one Thomas sweep over the rows (N + 1 right-hand sides;
+            # ∂R/∂P is diagonally dominant — Poiseuille conductances plus the FB weights — so no pivoting is needed,
+            # and a row-wise scan is ~4× faster than LAPACK gtsv, whose inner loop strides across the columns)
             ap = pr * dx / c.load
-            rhsT = jnp.concatenate([self.M.T, ap[:, None]], axis=1)
-            solT = tsolve(jnp.roll(up, 1), di, jnp.roll(lo, -1), rhsT)
-            Y, w = solT[:, :n].T, solT[:, n]
-            S = jnp.diag(B["dg"]) + B["kh"] * (self.M * B["dpc"][None, :] - pr * band_rmul(Y, B["dl"], b_))
-            row = B["dpc"] * dx / c.load - band_rmul(w[None, :], B["dl"], b_)[0]
-            R = jnp.block([[S, -jnp.ones((n, 1))], [row[None, :], jnp.zeros((1, 1))]])
-            return dict(lu=jax.scipy.linalg.lu_factor(R), Y=Y, w=w, rp=B["rp"], dl=B["dl"], kh=B["kh"])
+            Z, w = _thomas_t(lo, di, up, self.M.T, ap)
+            # the reduced matrix is assembled transposed (Sᵀ = diag + k/h (diag(∂p_c) Mᵀ − p_ref J_rlᵀ Z)) and
+            # solved with trans = 1: no transposes of N×N arrays
+            St = jnp.diag(B["dg"]) + B["kh"] * (B["dpc"][:, None] * self.M.T - pr * band_tmul(Z, B["dl"], b_))
+            row = B["dpc"] * dx / c.load - band_tmul(w, B["dl"], b_)
+            Rt = jnp.block([[St, row[:, None]], [-jnp.ones((1, n)), jnp.zeros((1, 1))]])
+            lu, piv = jax.scipy.linalg.lu_factor(Rt)
+            iperm = jnp.argsort(jax.lax.linalg.lu_pivots_to_permutation(piv, n + 1))
+            return dict(lu=lu, iperm=iperm, Z=Z, w=w, rp=B["rp"], dl=B["dl"], kh=B["kh"])
 
         def solve(f, rhs):
             bg, br, bw = rhs[:n], rhs[n : 2 * n], rhs[2 * n]
-            red = jnp.concatenate([bg - (f["kh"] * pr) * (f["Y"] @ br), (bw - f["w"] @ br)[None]])
-            sol = jax.scipy.linalg.lu_solve(f["lu"], red)
+            red = jnp.concatenate([bg - (f["kh"] * pr) * (br @ f["Z"]), (bw - f["w"] @ br)[None]])
+            sol = _lu_solve_t(f["lu"], f["iperm"], red)
             dl, du = sol[:n], sol[n]
             dP = tsolve(*f["rp"], (br - band_mv(f["dl"], b_, dl))[:, None])[:, 0]
             return jnp.concatenate([dl, dP, du[None]])

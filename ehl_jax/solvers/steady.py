@@ -22,6 +22,7 @@ import numpy as np
 from .. import _config  # noqa: F401
 from ..errors import ConvergenceError, ParameterError
 from ..friction import FIELDS, SCALARS, observables
+from ..line_contact.elasticity import unit_influence_matrix
 from ..line_contact.grid import Numerics, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
@@ -74,10 +75,11 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
     max_iter iterations per speed, and :func:`_repair` marches them again from the repaired state.
     """
     ct = CaseTables(tab, case)
+    M = unit_influence_matrix(num)  # the same for every speed's grid: built once, not per speed
 
     def step(carry, v):
         y1, e1, s1, y2, e2, s2, n_ok, dead = carry
-        model = Model.build(ct, v, num)
+        model = Model.build(ct, v, num, M=M)
         g1 = model.remap(y1, _old_model(ct, e1, num))
         g2 = model.remap(y2, _old_model(ct, e2, num))
         sv = _cont_param(v)
