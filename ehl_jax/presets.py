@@ -26,6 +26,15 @@ _IFAS_NOTE = (
     " the printed q0 is suspect (lambda0 = 2 cm >> contact width; rms slope only 0.017, so the contact centre is in"
     " full contact) - kept as printed, see spec §12 item 4."
 )
+#: ALTERNATIVE spectrum for Fig. 12 (not the seed's printed one): the seed §3 spectral shape at h_rms = 2.4 um
+_IFAS_ALT = dict(_IFAS, q0=1e4, qr=3e5, q1=3e9)
+_IFAS_ALT_NOTE = (
+    " with an ALTERNATIVE spectrum, not the printed one: the seed §3 spectral shape (q0 = 1e4, qr = 3e5, q1 = 3e9 1/m,"
+    " H = 0.8, as in 'default') scaled to the printed h_rms = 2.4 um (rms slope 6.7) in place of the printed"
+    " q0 = qr = 311, q1 = 5.9e7 1/m (rms slope 0.017: percolated centre, boundary mu ~ 20 at 10 MPa, no thin films"
+    " to shear). Chosen because it gives a plausible boundary mu (~0.6 at 10 MPa) and lambda0 = 0.63 mm < contact"
+    " width; every other value as printed. See docs/design_decisions.md, 'Fig. 12: the sigma_f = 1 MPa peak'."
+)
 
 PRESETS: dict[str, Preset] = {
     "default": Preset(
@@ -49,6 +58,23 @@ PRESETS: dict[str, Preset] = {
     "ifas-R2.5cm-sf1": Preset(
         "Seed Fig. 12d: R = 2.5 cm, w = 777.5 N/m, sigma_f = 1 MPa." + _IFAS_NOTE,
         dict(_IFAS, radius=2.5e-2, tau_contact=1e6),
+    ),
+    # Seed Fig. 12 with an alternative, clearly labelled spectrum (docs/design_decisions.md, "Fig. 12: the sigma_f = 1 MPa
+    # peak"): the printed-spectrum presets above cannot show the seed's peak (percolated centre, no thin films).
+    "ifas-alt-R2.5mm-sf10": Preset(
+        "Seed Fig. 12a (R = 2.5 mm, w = 777.5 N/m, sigma_f = 10 MPa)" + _IFAS_ALT_NOTE, dict(_IFAS_ALT)
+    ),
+    "ifas-alt-R2.5mm-sf1": Preset(
+        "Seed Fig. 12c (R = 2.5 mm, w = 777.5 N/m, sigma_f = 1 MPa)" + _IFAS_ALT_NOTE,
+        dict(_IFAS_ALT, tau_contact=1e6),
+    ),
+    "ifas-alt-R2.5cm-sf10": Preset(
+        "Seed Fig. 12b (R = 2.5 cm, w = 777.5 N/m, sigma_f = 10 MPa)" + _IFAS_ALT_NOTE,
+        dict(_IFAS_ALT, radius=2.5e-2),
+    ),
+    "ifas-alt-R2.5cm-sf1": Preset(
+        "Seed Fig. 12d (R = 2.5 cm, w = 777.5 N/m, sigma_f = 1 MPa)" + _IFAS_ALT_NOTE,
+        dict(_IFAS_ALT, radius=2.5e-2, tau_contact=1e6),
     ),
     "fzj": Preset(
         "Seed Fig. 16 ('fzj'): R = 1 mm, E* = 3.95 MPa (E = 2.9625 MPa, nu = 0.5), w = 117 N/m, eta = 0.1 Pa s,"

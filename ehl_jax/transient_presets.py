@@ -53,6 +53,9 @@ _SQUEEZE_NOTE = (" AccelDecel 0 -> 1 m/s -> 0 from the rough-Hertz state; plotte
                  " 320 cells). The squeezed-in fluid invades the contact cell by cell: the plateau end converges"
                  " slowly with the grid (quasi-steady run, a = 1e-4: 0.041, 0.006 m/s on 80, 320 cells; a = 0.5:"
                  " 0.134, 0.085 m/s).")
+_ALT_NOTE = (" AccelDecel 0 -> 1 m/s -> 0 from the rough-Hertz state, over the steady Stribeck curve. With this"
+             " spectrum sigma_f = 1 MPa gives the seed's friction peak (thin-film shear, fluid dominated) where"
+             " 10 MPa gives a plateau; see docs/design_decisions.md, 'Fig. 12: the sigma_f = 1 MPa peak'.")
 
 PRESETS: dict[str, TransientPreset] = {
     "fig7-ramp-2ms": TransientPreset(
@@ -104,6 +107,19 @@ PRESETS: dict[str, TransientPreset] = {
     "fig12-R2.5cm-sf1": TransientPreset(
         "Seed Fig. 12d: R = 2.5 cm, sigma_f = 1 MPa, a = 0.1 m/s^2 (0.1 chosen)." + _SQUEEZE_NOTE,
         "ifas-R2.5cm-sf1", AccelDecel(0.1, 1.0), 20.0),
+    "fig12alt-R2.5mm-sf10": TransientPreset(
+        "Seed Fig. 12a with the ALTERNATIVE spectrum of preset ifas-alt-R2.5mm-sf10 (seed §3 shape at h_rms = 2.4 um"
+        " instead of the printed q0 = 311 1/m): R = 2.5 mm, sigma_f = 10 MPa, a = 0.1 m/s^2." + _ALT_NOTE,
+        "ifas-alt-R2.5mm-sf10", AccelDecel(0.1, 1.0), 20.0),
+    "fig12alt-R2.5cm-sf10": TransientPreset(
+        "Seed Fig. 12b with the ALTERNATIVE spectrum of preset ifas-alt-R2.5cm-sf10: R = 2.5 cm, sigma_f = 10 MPa,"
+        " a = 0.1 m/s^2." + _ALT_NOTE, "ifas-alt-R2.5cm-sf10", AccelDecel(0.1, 1.0), 20.0),
+    "fig12alt-R2.5mm-sf1": TransientPreset(
+        "Seed Fig. 12c with the ALTERNATIVE spectrum of preset ifas-alt-R2.5mm-sf1: R = 2.5 mm, sigma_f = 1 MPa,"
+        " a = 0.1 m/s^2." + _ALT_NOTE, "ifas-alt-R2.5mm-sf1", AccelDecel(0.1, 1.0), 20.0),
+    "fig12alt-R2.5cm-sf1": TransientPreset(
+        "Seed Fig. 12d with the ALTERNATIVE spectrum of preset ifas-alt-R2.5cm-sf1: R = 2.5 cm, sigma_f = 1 MPa,"
+        " a = 0.1 m/s^2." + _ALT_NOTE, "ifas-alt-R2.5cm-sf1", AccelDecel(0.1, 1.0), 20.0),
     "fig16-fzj": TransientPreset(
         "Seed Fig. 16 ('fzj'): R = 1 mm, E* = 3.95 MPa, w = 117 N/m, sigma_f = 1 MPa, H = 1; alternating sinus with"
         " stroke d = 0.1 m in T = 0.1 s read as half a sine period: f = 5 Hz, V = pi d/(2T) = 1.571 m/s (spec §10.3,"
