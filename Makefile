@@ -17,14 +17,19 @@ $(STAMP): $(BIN)/python pyproject.toml
 demo: $(STAMP)
 	$(BIN)/python -m ehl_jax.demo --out out
 
+# two pytest-xdist workers (the CI machine has 2 cores; the solvers run single-threaded BLAS and XLA compiles on one
+# thread). --dist loadgroup with the groups of tests/conftest.py: a module's compiled programs are built on one worker,
+# the heaviest modules first (--no-loadscope-reorder keeps that order). XDIST= runs serially.
+XDIST ?= -n 2 --dist loadgroup --no-loadscope-reorder
+
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q $(XDIST)
 
 test-slow: $(STAMP)
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow $(XDIST)
 
 test-all: $(STAMP)
-	$(BIN)/python -m pytest -q -m ""
+	$(BIN)/python -m pytest -q -m "" $(XDIST)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/tables.py

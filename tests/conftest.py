@@ -1,7 +1,43 @@
 import os
 import tempfile
 
-# An isolated table cache for the test session (tests must not depend on a user's cache).
-os.environ.setdefault("EHL_JAX_CACHE", tempfile.mkdtemp(prefix="ehl_jax_cache_"))
+import pytest
+
+
+def _cache_dir() -> str:
+    """An isolated table and XLA-program cache for the test session (tests must not depend on a user's cache).
+
+    Under pytest-xdist the workers of one run share one (fresh) directory, so a program compiled by one worker is
+    loaded, not compiled again, by the other (JAX's persistent compilation cache; tables are written atomically)."""
+    run = os.environ.get("PYTEST_XDIST_TESTRUNUID")
+    if run:
+        path = os.path.join(tempfile.gettempdir(), f"ehl_jax_cache_{run}")
+        os.makedirs(path, exist_ok=True)
+        return path
+    return tempfile.mkdtemp(prefix="ehl_jax_cache_")
+
+
+os.environ.setdefault("EHL_JAX_CACHE", _cache_dir())
 
 import ehl_jax  # noqa: E402,F401  (x64 on)
+
+
+# -- pytest-xdist (``make test`` runs ``-n 2 --dist loadgroup``) ---------------------------------------------------
+#: the xdist group of a module (default: the module itself, so a module's compiled programs and module-scoped
+#: fixtures are built once, on one worker). test_cli runs with test_transient: its Stribeck run is the same compiled
+#: 80-cell march as the transient module's steady curves.
+_GROUP = {"test_cli.py": "test_transient.py"}
+#: groups scheduled first, heaviest first (each ~3-6 min on 2 cores), so that the two workers start on the two
+#: heaviest and the light modules fill in behind
+_FIRST = ("test_transient.py", "test_steady.py", "test_fitting.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    def group(item):
+        name = item.path.name
+        return _GROUP.get(name, name)
+
+    for item in items:
+        item.add_marker(pytest.mark.xdist_group(group(item)))
+    rank = {g: i for i, g in enumerate(_FIRST)}
+    items.sort(key=lambda it: rank.get(group(it), len(rank)))  # stable: the order within a group is kept

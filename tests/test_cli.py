@@ -168,21 +168,24 @@ def test_console_script_error_path(tmp_path, argv, needle):
 
 # -- stribeck -----------------------------------------------------------------------------------------------------
 def test_stribeck_small_run(tmp_path):
+    # 7 speeds on 80 cells: the same compiled steady march as the 7-speed curves of tests/test_transient.py (with
+    # pytest-xdist the workers share compiled programs through the run's cache; any other size is a compile of
+    # its own, 1-2 min on 2 cores)
     out = tmp_path / "st"
-    assert cli.main(["stribeck", "default", "--speeds", "1e-3:1:4", "--cells", "100", "--out", str(out)]) == 0
+    assert cli.main(["stribeck", "default", "--speeds", "1e-3:1:7", "--cells", "80", "--out", str(out)]) == 0
     header, data = _read(out / "stribeck.csv")
     assert header == STRIBECK_HEADER
-    assert data.shape == (4, 8)
+    assert data.shape == (7, 8)
     assert np.all(np.isfinite(data))
-    assert np.allclose(data[:, 0], np.geomspace(1e-3, 1.0, 4))
+    assert np.allclose(data[:, 0], np.geomspace(1e-3, 1.0, 7))
     assert np.all(data[:, 1] > 0)  # mu
     assert np.allclose(data[:, 1], data[:, 2] + data[:, 3])  # mu = mu_contact + mu_fluid
     assert np.all(data[:, 6] > 0)  # min gap
     _assert_png(out / "stribeck.png")
     doc = json.loads((out / "case.json").read_text())
-    assert doc["numerics"]["n_cells"] == 100
+    assert doc["numerics"]["n_cells"] == 80
     assert doc["case"]["name"] == "default"
-    assert len(doc["speeds"]["values_m_s"]) == 4
+    assert len(doc["speeds"]["values_m_s"]) == 7
 
 
 def test_stribeck_compare_files(tmp_path, monkeypatch):

@@ -19,7 +19,12 @@ from ehl_jax.reference import hertz, rigid, soft_ehl
 from ehl_jax.tabulate import CaseTables, Tables, table_for
 from ehl_jax.tabulate.compute import compute_table
 
+from _shared import stribeck_padded
+
 NUM = ej.Numerics()  # the default grid
+#: every default-suite Stribeck curve of this module is solved as a path of N_PATH speeds (padded: see _shared),
+#: so they share one compiled march on the default grid
+N_PATH = 36
 DEFAULT = ej.Case.preset("default")
 SMOOTH_TAU0 = dict(tau_contact=0.0)
 
@@ -32,7 +37,7 @@ def _model(case, result, i, num=NUM):
 def test_dry_limit_is_hertz():
     """v → 0, small roughness: Hertz line contact (half-width and peak within 2 %)."""
     case = DEFAULT.replace(h_rms=0.02e-6)
-    r = ej.stribeck(case, [1e-11])
+    r = stribeck_padded(case, [1e-11], N_PATH)
     x, p = np.asarray(r.x[0]), np.asarray(r.p_cont[0] + r.p_fluid[0])
     dx = np.diff(np.asarray(_model(case, r, 0).grid.faces))
     a, pH = hertz.hertz_half_width(case.radius, case.load, case.e_star), hertz.hertz_peak_pressure(
@@ -54,7 +59,7 @@ def test_rigid_smooth_limit_is_martin():
     """Very stiff, negligible roughness: Martin's rigid-isoviscous line contact with the Reynolds (Swift–Stieber)
     outlet — the complementarity cavitation must give it, not half-Sommerfeld (22 % less load)."""
     v = 1.0  # flat speed; u_m = v/2
-    r = ej.stribeck(RIGID, np.geomspace(1e-3, v, 6))
+    r = stribeck_padded(RIGID, np.geomspace(1e-3, v, 6), N_PATH)
     h0 = float(r.min_gap[-1])
     x_in = float(_model(RIGID, r, -1).grid.faces[0])
     h_fin = rigid.rigid_min_film(RIGID.radius, RIGID.load, RIGID.viscosity, v, bc="reynolds", x_in=x_in)
@@ -102,7 +107,7 @@ def test_soft_smooth_full_film_isoviscous_elastic():
 # -- conservation --------------------------------------------------------------------------------------------
 def test_load_balance_and_flux_continuity():
     speeds = np.geomspace(1e-4, 3.0, 10)
-    r = ej.stribeck(DEFAULT, speeds)
+    r = stribeck_padded(DEFAULT, speeds, N_PATH)
     for i in (6, 9):  # hydrodynamic films
         m = _model(DEFAULT, r, i)
         F = m.fields(jnp.asarray(r.states[i]))
@@ -149,7 +154,7 @@ def _unit_phi_f_tables(case):
 
 
 def test_seed_stribeck_findings():
-    speeds = np.geomspace(1e-7, 10, 36)
+    speeds = np.geomspace(1e-7, 10, N_PATH)
     r1 = ej.stribeck(ej.Case.preset("default"), speeds)
     c3 = ej.Case.preset("seed-3um")
     r3 = ej.stribeck(c3, speeds)
