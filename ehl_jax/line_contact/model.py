@@ -25,31 +25,29 @@ from .grid import Grid, Numerics, length_scale, make_grid
 from .reynolds import face_fluxes, fischer_burmeister, net_outflow
 
 
-def _thomas_t(lo, di, up, B, b):
-    """Solve Aᵀ [Z, z] = [B, b] for the tridiagonal A (lo[i] = A[i, i−1], di, up[i] = A[i, i+1]) by the Thomas
-    algorithm without pivoting (A must be diagonally dominant), sweeping over the rows of B (contiguous)."""
+def _thomas_t(lo, di, up, B):
+    """Solve Aᵀ Z = B for the tridiagonal A (lo[i] = A[i, i−1], di, up[i] = A[i, i+1]) by the Thomas algorithm
+    without pivoting (A must be diagonally dominant), sweeping over the rows of B (contiguous vectors)."""
     # Aᵀ has sub-diagonal up[i−1] and super-diagonal lo[i+1]
     sub = jnp.concatenate([jnp.zeros(1), up[:-1]])
     sup = jnp.concatenate([lo[1:], jnp.zeros(1)])
 
     def fwd(carry, inp):
-        cp, zp, zbp = carry
-        a, d, c_, r, rb = inp
-        den = d - a * cp
-        cn = c_ / den
-        return (cn, (r - a * zp) / den, (rb - a * zbp) / den), (cn, (r - a * zp) / den, (rb - a * zbp) / den)
+        cp, zp = carry
+        a, d, c_, r = inp
+        inv = 1.0 / (d - a * cp)
+        cn, zn = c_ * inv, (r - a * zp) * inv
+        return (cn, zn), (cn, zn)
 
-    init = (jnp.zeros(()), jnp.zeros(B.shape[1]), jnp.zeros(()))
-    _, (cs, zs, zbs) = jax.lax.scan(fwd, init, (sub, di, sup, B, b))
+    _, (cs, zs) = jax.lax.scan(fwd, (jnp.zeros(()), jnp.zeros(B.shape[1])), (sub, di, sup, B))
 
-    def bwd(carry, inp):
-        yn, ybn = carry
-        c_, z, zb = inp
-        y, yb = z - c_ * yn, zb - c_ * ybn
-        return (y, yb), (y, yb)
+    def bwd(yn, inp):
+        c_, z = inp
+        y = z - c_ * yn
+        return y, y
 
-    _, (Z, z) = jax.lax.scan(bwd, (jnp.zeros(B.shape[1]), jnp.zeros(())), (cs, zs, zbs), reverse=True)
-    return Z, z
+    _, Z = jax.lax.scan(bwd, jnp.zeros(B.shape[1]), (cs, zs), reverse=True)
+    return Z
 
 
 def _lu_solve_t(lu, iperm, b):
@@ -239,7 +237,8 @@ class Model(eqx.Module):
             # ∂R/∂P is diagonally dominant — Poiseuille conductances plus the FB weights — so no pivoting is needed,
             # and a row-wise scan is ~4× faster than LAPACK gtsv, whose inner loop strides across the columns)
             ap = pr * dx / c.load
-            Z, w = _thomas_t(lo, di, up, self.M.T, ap)
+            Zw = _thomas_t(lo, di, up, jnp.concatenate([self.M.T, ap[:, None]], axis=1))
+            Z, w = Zw[:, :n], Zw[:, n]
             # the reduced matrix is assembled transposed (Sᵀ = diag + k/h (diag(∂p_c) Mᵀ − p_ref J_rlᵀ Z)) and
             # solved with trans = 1: no transposes of N×N arrays
             St = jnp.diag(B["dg"]) + B["kh"] * (B["dpc"][:, None] * self.M.T - pr * band_tmul(Z, B["dl"], b_))

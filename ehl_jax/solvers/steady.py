@@ -44,11 +44,13 @@ def _linsolve(args):
     return model.linear_solver(v, tr)
 
 
-def solve_state(model: Model, v, guess, tr: Transient | None = None):
+def solve_state(model: Model, v, guess, tr: Transient | None = None, max_iter=None):
     """Newton solve of the line-contact system at speed v (m/s), steady or (with ``tr``) one θ-method step;
-    differentiable in the model's case, v and tr by the implicit function theorem."""
+    differentiable in the model's case, v and tr by the implicit function theorem. ``max_iter`` (may be traced)
+    overrides ``Numerics.max_iter``."""
     num = model.num
-    return newton_solve(_residual, guess, (model, v, tr), tol=num.tol, max_iter=num.max_iter,
+    return newton_solve(_residual, guess, (model, v, tr), tol=num.tol,
+                        max_iter=num.max_iter if max_iter is None else max_iter,
                         max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve)
 
 
@@ -70,9 +72,9 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
     """Continuation over ``speeds`` from state ``y_start`` on the grid of length scale ``ell_start``.
 
     Predictor: secant through the last two converged states (remapped to the new grid) in asinh(v); if Newton
-    fails from it, the plain warm start (the last state) is tried. After a failed speed the rest are not attempted
-    (reported as not converged, zero iterations, residual inf): continuing from the stale state only burns
-    max_iter iterations per speed, and :func:`_repair` marches them again from the repaired state.
+    fails from it, the plain warm start (the last state) is tried. After a failed speed the rest get zero Newton
+    iterations (reported as not converged unless the guess already is): continuing from the stale state only
+    burns max_iter iterations per speed, and :func:`_repair` marches them again from the repaired state.
     """
     ct = CaseTables(tab, case)
     M = unit_influence_matrix(num)  # the same for every speed's grid: built once, not per speed
@@ -86,15 +88,9 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
         w = jnp.where(n_ok >= 2, (sv - s1) / jnp.where(s1 != s2, s1 - s2, 1.0), 0.0)
         w = jnp.clip(w, 0.0, 2.0)
 
-        def attempt():
-            y, st = _solve(model, v, g1 + w * (g1 - g2))
-            return jax.lax.cond(st.converged, lambda: (y, st), lambda: _solve(model, v, g1))
-
-        def skip():
-            st0 = jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), jax.eval_shape(attempt)[1])
-            return g1, st0._replace(residual=jnp.full_like(st0.residual, jnp.inf))
-
-        y, st = jax.lax.cond(dead, skip, attempt)
+        # after a failure: zero Newton iterations (a traced iteration cap, so that the solves need no outer lax.cond)
+        y, st = solve_state(model, v, g1 + w * (g1 - g2), max_iter=jnp.where(dead, 0, num.max_iter))
+        y, st = jax.lax.cond(st.converged | dead, lambda: (y, st), lambda: _solve(model, v, g1))
         obs = observables(model, y, v)
         res = model.block_norms(model.residual(y, v))
         ok = st.converged
