@@ -112,20 +112,19 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
 
             def trial(t):
                 rt = Fc(y + t * dy)
-                return rt, finite_norm(lsolve(lu, -rt))
+                dbar = lsolve(lu, -rt)  # the simplified correction: monotonicity test, then the first chord step
+                return rt, dbar, finite_norm(dbar)
 
             def ls_cond(s):
-                t, _, nbar, k = s
+                t, _, _, nbar, k = s
                 return (nbar > (1.0 - 0.25 * t) * ndy) & (k < 20)
 
             def ls_body(s):
-                t, _, _, k = s
+                t, _, _, _, k = s
                 t = 0.5 * t
-                rt, nbar = trial(t)
-                return t, rt, nbar, k + 1
+                return (t, *trial(t), k + 1)
 
-            r1, n1 = trial(t0)
-            t, rt, nbar, k = jax.lax.while_loop(ls_cond, ls_body, (t0, r1, n1, 0))
+            t, rt, dbar, nbar, k = jax.lax.while_loop(ls_cond, ls_body, (t0, *trial(t0), 0))
             accept = jnp.isfinite(nbar) & (nbar <= (1.0 - 0.25 * t) * ndy)
             # fallback: the smallest trial still lowers the residual norm (Armijo on ‖F‖)
             accept = accept | (jnp.all(jnp.isfinite(rt)) & (jnp.linalg.norm(rt) < (1.0 - 1e-4 * t) * jnp.linalg.norm(r)))
@@ -136,23 +135,24 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
 
             # Chord steps (Shamanskii): after a full step in the contracting phase the simplified correction −J⁻¹F
             # with the same LU factors is a cheap next iterate (one residual and one back-substitution instead of a
-            # Jacobian and a factorisation); taken while it contracts by at least ½ per step.
+            # Jacobian and a factorisation); taken while it contracts by at least ½ per step. The state carries the
+            # correction d at yc, so the contraction test comes before the residual it would cost (and the first d
+            # is the line search's simplified correction, not solved again).
             def ch_cond(s):
-                yc, rc, dprev, k, go = s
-                return go & (jnp.max(jnp.abs(rc)) > tol) & (k < chord)
+                yc, rc, d, nd, dprev, k, go = s
+                return go & (nd <= 0.5 * dprev) & (jnp.max(jnp.abs(rc)) > tol) & (k < chord)
 
             def ch_body(s):
-                yc, rc, dprev, k, _ = s
-                d = lsolve(lu, -rc)
-                nd = finite_norm(d)
+                yc, rc, d, nd, dprev, k, _ = s
                 yt = yc + d
                 rt2 = Fc(yt)
-                ok = (nd <= 0.5 * dprev) & jnp.all(jnp.isfinite(rt2))
-                return (jnp.where(ok, yt, yc), jnp.where(ok, rt2, rc), jnp.where(ok, nd, dprev), k + 1, ok)
+                ok = jnp.all(jnp.isfinite(rt2))
+                d2 = lsolve(lu, -rt2)
+                return (jnp.where(ok, yt, yc), jnp.where(ok, rt2, rc), d2, finite_norm(d2), nd, k + 1, ok)
 
             theta = nbar / jnp.maximum(ndy, 1e-300)  # Deuflhard's contraction estimate of the step just taken
             go = accept & (t == 1.0) & (theta < 0.5) & (chord > 0)
-            y_new, r_new, _, _, _ = jax.lax.while_loop(ch_cond, ch_body, (y_new, r_new, ndy, jnp.asarray(0), go))
+            y_new, r_new, *_ = jax.lax.while_loop(ch_cond, ch_body, (y_new, r_new, dbar, nbar, ndy, jnp.asarray(0), go))
             return (y_new, r_new, it + 1, ~accept)
 
         r0 = Fc(y_init)
