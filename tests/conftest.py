@@ -19,8 +19,7 @@ def _cache_dir() -> str:
 
 os.environ.setdefault("EHL_JAX_CACHE", _cache_dir())
 
-import ehl_jax  # noqa: E402,F401  (x64 on)
-
+import ehl_jax  # noqa: F401  (x64 on; after EHL_JAX_CACHE is set)
 
 # -- pytest-xdist (``make test`` runs ``-n 2 --dist loadgroup``) ---------------------------------------------------
 #: the xdist group of a module (default: the module itself, so a module's compiled programs and module-scoped

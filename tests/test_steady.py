@@ -11,6 +11,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from _shared import stribeck_padded
 
 import ehl_jax as ej
 from ehl_jax.line_contact.model import Model
@@ -18,8 +19,6 @@ from ehl_jax.line_contact.reynolds import face_fluxes
 from ehl_jax.reference import hertz, rigid, soft_ehl
 from ehl_jax.tabulate import CaseTables, Tables, table_for
 from ehl_jax.tabulate.compute import compute_table
-
-from _shared import stribeck_padded
 
 NUM = ej.Numerics()  # the default grid
 #: every default-suite Stribeck curve of this module is solved as a path of N_PATH speeds (padded: see _shared),
