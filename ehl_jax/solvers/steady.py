@@ -105,14 +105,14 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
     return out
 
 
-@partial(jax.jit, static_argnames=("num",))
 def _march_padded(case, tab, speeds, y_start, ell_start, num):
     """:func:`_march` over the speeds padded (by repeating the last) to a power of two ≥ 8, so curves of different
-    lengths share compiled code; the padding converges in zero iterations and is cut off."""
+    lengths share compiled code; the padding converges in zero iterations and is cut off. The padding is done
+    before the jitted march (not inside it: the jitted program would then be keyed on the unpadded length)."""
     n = speeds.shape[0]
     m = max(8, 1 << (n - 1).bit_length())
     padded = jnp.concatenate([speeds, jnp.broadcast_to(speeds[-1:], (m - n,))]) if m > n else speeds
-    out = _march(case, tab, padded, y_start, ell_start, num)
+    out = _march(case, tab, padded, y_start, ell_start, num=num)
     return jax.tree_util.tree_map(lambda a: a[:n], out)
 
 
