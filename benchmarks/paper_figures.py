@@ -8,7 +8,9 @@ for the time direction); then one combined figure per seed figure, as the seed o
 * ``fig7.png`` (2 ms and 50 ms ramps; time from the start of the second ramp, as the seed shifts its red curve),
   ``fig8.png`` (3 µm and 1 µm), ``fig9.png`` (both surfaces), ``fig16.png``: the five panels against time;
 * ``fig10.png``, ``fig11.png``: μ and min gap against log|v| for a = 0.02, 0.1, 0.5 m/s² over the steady
-  Stribeck curve (the seed's a = 0); ``fig12.png``: μ against log|v| in four panels (R = 2.5 mm / 2.5 cm, σ_f = 10 / 1 MPa).
+  Stribeck curve (the seed's a = 0); ``fig12.png``: μ against log|v| in four panels (R = 2.5 mm / 2.5 cm, σ_f = 10 / 1 MPa);
+  ``fig12alt.png``: the same with the labelled alternative spectrum of the ``ifas-alt-*`` presets, where the
+  σ_f = 1 MPa peak of the seed appears (the printed spectrum gives none).
 
 The steady curve of each case (``ehl_jax.cli._steady_overlay``: the Stribeck curve, or a quasi-steady run where
 that fails) is computed once and shared. A summary
@@ -45,6 +47,8 @@ GROUPS = {
     "fig10": ["fig10-a0.02", "fig10-a0.1", "fig10-a0.5"],
     "fig11": ["fig11-a0.02", "fig11-a0.1", "fig11-a0.5"],
     "fig12": ["fig12-R2.5mm-sf10", "fig12-R2.5cm-sf10", "fig12-R2.5mm-sf1", "fig12-R2.5cm-sf1"],
+    # the same runs with the labelled alternative spectrum (seed §3 shape; docs/design_decisions.md, Fig. 12)
+    "fig12alt": ["fig12alt-R2.5mm-sf10", "fig12alt-R2.5cm-sf10", "fig12alt-R2.5mm-sf1", "fig12alt-R2.5cm-sf1"],
     "fig16": ["fig16-fzj"],
 }
 
@@ -116,8 +120,8 @@ def fig_accel(runner, group, names, labels):
     return path
 
 
-def fig12(runner):
-    names = GROUPS["fig12"]
+def fig12(runner, group="fig12"):
+    names = GROUPS[group]
     titles = ["(a) R = 2.5 mm, $\\sigma_f$ = 10 MPa", "(b) R = 2.5 cm, $\\sigma_f$ = 10 MPa",
               "(c) R = 2.5 mm, $\\sigma_f$ = 1 MPa", "(d) R = 2.5 cm, $\\sigma_f$ = 1 MPa"]
     fig = _figure(figsize=(11, 8.5))
@@ -142,9 +146,10 @@ def fig12(runner):
         ax.set_ylabel(r"$\mu$")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="x-small")
-    fig.suptitle("seed fig12: friction against log|v|, accelerate 0 -> 1 m/s -> 0")
+    spec = " (alternative spectrum: seed §3 shape, h_rms = 2.4 um)" if group == "fig12alt" else ""
+    fig.suptitle(f"seed fig12{spec}: friction against log|v|, accelerate 0 -> 1 m/s -> 0")
     fig.tight_layout()
-    path = runner.out / "fig12.png"
+    path = runner.out / f"{group}.png"
     _save(fig, path)
     return path
 
@@ -181,7 +186,7 @@ def main(argv=None):
             path = fig_accel(runner, g, names, [f"a = {float(tp.get(n).kinematics.acceleration):g} m/s^2"
                                                 for n in names])
         else:
-            path = fig12(runner)
+            path = fig12(runner, g)
         made.append(path.name)
         runner.summary.setdefault("figures", {})[g] = {"file": path.name, "wall_s": time.perf_counter() - t0}
         print(f"{g}: {path}", flush=True)
