@@ -1,8 +1,9 @@
 """Helpers for the test modules: solver calls shaped so that the tests of a module share compiled programs.
 
-The steady march is one jitted program per (number of speeds, Numerics): ``ej.stribeck`` pads the speeds to a
-power of two *inside* its jitted function, so calls with 6, 7 or 10 speeds each compile the whole march again
-(40-150 s on a 2-core CPU). :func:`stribeck_padded` pads the speeds *before* the call in the same way (repeating
+The steady march is one jitted program per (padded number of speeds, Numerics): ``ej.stribeck`` pads the speeds
+to a power of two >= 8 before its jitted march, so 6 and 7 speeds share a program but 10 (16) and 36 (64) compile
+the whole march again (40-150 s on a 2-core CPU). :func:`stribeck_padded` pads the speeds to one length ``n``
+before the call in the same way (repeating
 the last speed; those extra points converge in zero Newton iterations and cannot change the earlier ones, the march
 being sequential) and cuts the result back, so every call of a module with the same ``n`` uses one program.
 """
