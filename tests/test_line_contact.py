@@ -1,6 +1,6 @@
-"""The line-contact residual's structured Jacobian and the Schur-complement linear solver (issue 3), checked against
-forward-mode autodiff and a dense LU on perturbed states of a small grid, for every Couette scheme, both sliding
-directions and v = 0, steady and transient (θ-method) rows."""
+"""The line-contact residual's structured Jacobian and the structured linear solvers ("elastic", "schur"; issue 3),
+checked against forward-mode autodiff and a dense LU on perturbed states of a small grid, for every Couette scheme,
+both sliding directions and v = 0, steady and transient (θ-method) rows."""
 
 import jax
 import jax.numpy as jnp
@@ -36,7 +36,7 @@ def test_structured_jacobian_and_schur_solve(config):
     ct = CaseTables(table_for(CASE), CASE.replace(name=""))
     for couette, v, transient in [config]:
         models = [Model.build(ct, v, ej.Numerics(n_cells=40, couette=couette, linear_solver=s))
-                  for s in ("schur", "dense")]
+                  for s in ("elastic", "schur", "dense")]
         model = models[0]
 
         @jax.jit
@@ -53,18 +53,18 @@ def test_structured_jacobian_and_schur_solve(config):
             J_ad, J, x_ref, xs = check(y, jnp.asarray(rng.standard_normal(y.size)))
             where = (couette, v, transient)
             assert float(jnp.max(jnp.abs(J - J_ad))) <= 1e-12 * float(jnp.max(jnp.abs(J_ad))), where
-            for name, x in zip(("schur", "dense"), xs):
+            for name, x in zip(("elastic", "schur", "dense"), xs):
                 assert float(jnp.linalg.norm(x - x_ref)) <= 1e-9 * float(jnp.linalg.norm(x_ref)), (name, *where)
 
 
 @pytest.mark.slow
 def test_stribeck_schur_equals_dense():
     speeds = np.geomspace(1e-6, 1.0, 8)
-    num = ej.Numerics(n_cells=96)
-    a = ej.stribeck(CASE, speeds, numerics=num)
     b = ej.stribeck(CASE, speeds, numerics=ej.Numerics(n_cells=96, linear_solver="dense"))
-    np.testing.assert_allclose(np.asarray(a.mu), np.asarray(b.mu), rtol=1e-9)
-    np.testing.assert_allclose(np.asarray(a.min_gap), np.asarray(b.min_gap), rtol=1e-9)
+    for solver in ("elastic", "schur"):
+        a = ej.stribeck(CASE, speeds, numerics=ej.Numerics(n_cells=96, linear_solver=solver))
+        np.testing.assert_allclose(np.asarray(a.mu), np.asarray(b.mu), rtol=1e-9, err_msg=solver)
+        np.testing.assert_allclose(np.asarray(a.min_gap), np.asarray(b.min_gap), rtol=1e-9, err_msg=solver)
 
 
 def test_numerics_rejects_unknown_options():

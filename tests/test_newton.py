@@ -48,8 +48,8 @@ CASE = ej.Case.preset("default")
 @pytest.mark.slow
 @pytest.mark.parametrize("v", [2e-3, -2e-3])
 def test_structured_tangent_solve_matches_dense_and_its_transpose(v):
-    """d y*/dθ for θ = (τ1, η, h_rms, E, load) on a 40-cell model: Schur tangent solve = dense LU (1e-9), and
-    ⟨ȳ, (∂y*/∂θ)·θ̇⟩ = ⟨(∂y*/∂θ)ᵀȳ, θ̇⟩ (reverse mode, JAX's transpose of the Schur solve) to 1e-10.
+    """d y*/dθ for θ = (τ1, η, h_rms, E, load) on a 40-cell model: elastic and Schur tangent solves = dense LU (1e-9),
+    and ⟨ȳ, (∂y*/∂θ)·θ̇⟩ = ⟨(∂y*/∂θ)ᵀȳ, θ̇⟩ (reverse mode, JAX's transpose of each structured solve) to 1e-10.
     (Slow only for its three compiles; the default suite checks gradients against finite differences.)"""
     tab = table_for(CASE)
     names = ("tau_contact", "viscosity", "h_rms", "youngs_modulus", "load")
@@ -64,12 +64,13 @@ def test_structured_tangent_solve_matches_dense_and_its_transpose(v):
     rng = np.random.default_rng(0)
     xdot = jnp.asarray(rng.standard_normal(5)) * x0
     jv, ok = {}, {}
-    for s in ("schur", "dense"):
+    for s in ("elastic", "schur", "dense"):
         (_, ok[s]), (jv[s], _) = jax.jit(lambda x, s=s: jax.jvp(lambda z: root(z, s), (x,), (xdot,)))(x0)
-    assert bool(ok["schur"]) and bool(ok["dense"])
+    assert all(bool(v) for v in ok.values())
     scale = float(jnp.max(jnp.abs(jv["dense"])))
-    np.testing.assert_allclose(jv["schur"], jv["dense"], rtol=0, atol=1e-9 * scale)
-    ybar = jnp.asarray(rng.standard_normal(jv["schur"].size))
-    (xbar,) = jax.jit(lambda x: jax.vjp(lambda z: root(z, "schur")[0], x)[1](ybar))(x0)
-    lhs, rhs = float(ybar @ jv["schur"]), float(xbar @ xdot)
-    assert lhs == pytest.approx(rhs, rel=1e-10)
+    for s in ("elastic", "schur"):
+        np.testing.assert_allclose(jv[s], jv["dense"], rtol=0, atol=1e-9 * scale, err_msg=s)
+        ybar = jnp.asarray(rng.standard_normal(jv[s].size))
+        (xbar,) = jax.jit(lambda x, s=s: jax.vjp(lambda z: root(z, s)[0], x)[1](ybar))(x0)
+        lhs, rhs = float(ybar @ jv[s]), float(xbar @ xdot)
+        assert lhs == pytest.approx(rhs, rel=1e-10), s

@@ -9,6 +9,8 @@ F(ξ) = ξ ln|ξ| − ξ. The ln|x′| part makes ū(0) = u0 exactly, so u0 is t
 
 from __future__ import annotations
 
+import equinox as eqx
+import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
@@ -20,12 +22,44 @@ def _F(xi):
     return jnp.where(a > 0, xi * jnp.log(safe) - xi, 0.0)
 
 
-def influence_matrix(grid):
-    """M (N×N, dimensionless, in units of ℓ): ū_i = u0 + x_i²/(2R) − (2ℓ/(πE*)) Σ_j M_ij p0_j."""
+def _kernel_parts(grid):
+    """K_ij = ∫_{cell j} ln|X_i − X′| dX′ and k0_j = ∫_{cell j} ln|X′| dX′ (X = x/ℓ): M = K − 1 k0ᵀ."""
     X = grid.x / grid.ell
     Xf = grid.faces / grid.ell
     col = lambda X0: _F(X0 - Xf[:-1]) - _F(X0 - Xf[1:])  # noqa: E731
-    return col(X[:, None]) - col(jnp.zeros((1, 1)))
+    return col(X[:, None]), col(jnp.zeros((1, 1)))[0]
+
+
+def influence_matrix(grid):
+    """M (N×N, dimensionless, in units of ℓ): ū_i = u0 + x_i²/(2R) − (2ℓ/(πE*)) Σ_j M_ij p0_j."""
+    K, k0 = _kernel_parts(grid)
+    return K - k0[None, :]
+
+
+class ElasticOperators(eqx.Module):
+    """The influence matrix M = K − 1 k0ᵀ with the transposed inverse of the plain log-kernel matrix K (for the
+    "elastic" linear solver of :meth:`~ehl_jax.line_contact.model.Model.linear_solver`) and k0.
+
+    M itself is nearly singular (cond ≈ 1e12 at 320 cells): a pressure whose displacement is uniform moves every
+    point with the centre, and u0 is measured from the centre. K is not (cond ≈ 1e4 at 320 cells on ±16ℓ: the
+    interval's logarithmic capacity, 8ℓ, is far from 1ℓ), so the solver inverts K and carries the rank-one part
+    1 k0ᵀ with the u0 unknown."""
+
+    M: jax.Array
+    Kinv_t: jax.Array
+    k0: jax.Array
+
+
+def elastic_operators(grid) -> ElasticOperators:
+    K, k0 = _kernel_parts(grid)
+    return ElasticOperators(M=K - k0[None, :], Kinv_t=jnp.linalg.inv(K).T, k0=k0)
+
+
+def unit_elastic_operators(num) -> ElasticOperators:
+    """:func:`elastic_operators` of every grid of ``num`` (they depend on x/ℓ only; built once per march)."""
+    from .grid import make_grid
+
+    return elastic_operators(make_grid(jnp.asarray(1.0), num))
 
 
 def unit_influence_matrix(num):

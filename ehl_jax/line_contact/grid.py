@@ -23,8 +23,9 @@ class Numerics(eqx.Module):
     through a gap of φ_floor^⅓ h_rms), so that percolated (A/A0 ≥ ½) regions, where ū³φ_p = 0, stay well posed
     (spec §16 item 2); fb_eps: smoothing of the Fischer–Burmeister
     cavitation complementarity; tol: max-norm tolerance on every scaled residual; max_iter: Newton iterations;
-    max_dlog: largest change of ln p_cont per Newton step; linear_solver: "schur" (eliminate the fluid pressure
-    through the tridiagonal ∂R/∂P block, then an (N+1)² LU; default) or "dense" (LU of the whole (2N+1)² Jacobian) —
+    max_dlog: largest change of ln p_cont per Newton step; linear_solver: "elastic" (eliminate the pressure through
+    the gap rows with the inverse log-kernel matrix, then an (N+1)² LU; default), "schur" (eliminate the fluid
+    pressure through the tridiagonal ∂R/∂P block, then an (N+1)² LU) or "dense" (LU of the whole (2N+1)² Jacobian) —
     see :meth:`ehl_jax.line_contact.model.Model.linear_solver`.
     """
 
@@ -37,12 +38,12 @@ class Numerics(eqx.Module):
     tol: float = eqx.field(static=True, default=1e-9)
     max_iter: int = eqx.field(static=True, default=100)
     max_dlog: float = eqx.field(static=True, default=2.0)
-    linear_solver: str = eqx.field(static=True, default="schur")
+    linear_solver: str = eqx.field(static=True, default="elastic")
 
     def __check_init__(self):
         from ..errors import ParameterError
 
-        choices = dict(couette=("upwind2", "upwind", "central"), linear_solver=("schur", "dense"))
+        choices = dict(couette=("upwind2", "upwind", "central"), linear_solver=("elastic", "schur", "dense"))
         for name, ok in choices.items():
             if getattr(self, name) not in ok:
                 raise ParameterError(f"Numerics.{name}", getattr(self, name), "", " or ".join(map(repr, ok)))

@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
-from .elasticity import elastic_gap, influence_matrix
+from .elasticity import elastic_gap, elastic_operators, influence_matrix
 from .grid import Grid, Numerics, length_scale, make_grid
 from .reynolds import face_fluxes, fischer_burmeister, net_outflow
 
@@ -76,12 +76,20 @@ class Model(eqx.Module):
     grid: Grid
     M: jax.Array
     num: Numerics = eqx.field(static=True)
+    Kinv_t: jax.Array | None = None  # (K⁻¹)ᵀ and k0 of ElasticOperators, for the "elastic" linear solver
+    k0: jax.Array | None = None
 
     @classmethod
-    def build(cls, ct, speed_for_grid, num: Numerics, M=None):
-        """The model on the grid of ``speed_for_grid`` (m/s). ``M``: the influence matrix, if already at hand — it
-        depends on the grid only through x/ℓ, i.e. on ``num`` alone (:func:`unit_influence_matrix`)."""
+    def build(cls, ct, speed_for_grid, num: Numerics, M=None, ops=None):
+        """The model on the grid of ``speed_for_grid`` (m/s). ``M`` or ``ops`` (:class:`ElasticOperators`): the
+        influence matrix (and the kernel inverse of the "elastic" solver), if already at hand — they depend on the
+        grid only through x/ℓ, i.e. on ``num`` alone (:func:`unit_elastic_operators`); else built here."""
         grid = make_grid(length_scale(ct.case, speed_for_grid), num)
+        if ops is not None:
+            return cls(ct=ct, grid=grid, M=ops.M, num=num, Kinv_t=ops.Kinv_t, k0=ops.k0)
+        if M is None and num.linear_solver == "elastic":
+            ops = elastic_operators(grid)
+            return cls(ct=ct, grid=grid, M=ops.M, num=num, Kinv_t=ops.Kinv_t, k0=ops.k0)
         return cls(ct=ct, grid=grid, M=influence_matrix(grid) if M is None else M, num=num)
 
     @property
@@ -188,13 +196,21 @@ class Model(eqx.Module):
     def linear_solver(self, v, tr: Transient | None = None):
         """``(factor, solve)`` for Newton's linear systems J(y)·d = b, by the scheme of ``Numerics.linear_solver``.
 
-        "schur" (default): eliminate the fluid pressure through the Reynolds rows, whose ∂R/∂P block is
+        "elastic" (default): eliminate the total pressure through the gap rows. With M = K − 1 k0ᵀ (K the plain
+        log-kernel matrix, invertible, its inverse built once per grid pattern) the gap rows
+        D dl + (k/h) M q − du = b_g, q = ∂p_c/∂ln π · dl + p_ref dP, give q = (h/k) K⁻¹(b_g − D dl + dU) with
+        dU = du + (k/h) k0ᵀ q; the Reynolds and load rows then leave an (N+1)² system in (dl, dU),
+        (k/h) p_ref ∂R/∂ln π − (k/h) ∂R/∂P diag(∂p_c/∂ln π) − ∂R/∂P K⁻¹ D (the load row's ∂p_c terms cancel):
+        one tridiagonal-times-dense product, banded updates and an (N+1)² LU; no inverse of ∂R/∂P is needed.
+        "schur": eliminate the fluid pressure through the Reynolds rows, whose ∂R/∂P block is
         tridiagonal — dP = z − X·dln π with X = (∂R/∂P)⁻¹ ∂R/∂ln π, z = (∂R/∂P)⁻¹ b_R — leaving the (N+1)² system
-        diag(dgap/h) + (k/h) (M diag(∂p_c/∂ln π) − p_ref Y ∂R/∂ln π) in (ln π, u0), Y = M (∂R/∂P)⁻¹. One tridiagonal
-        solve with N right-hand sides, banded products and an (N+1)² LU instead of the (2N+1)² LU: 2–4× faster at
-        256–384 cells.
-        "dense": partial-pivoting LU of the whole Jacobian (the reference; more robust if ∂R/∂P is near singular).
+        diag(dgap/h) + (k/h) (M diag(∂p_c/∂ln π) − p_ref Y ∂R/∂ln π) in (ln π, u0), Y = M (∂R/∂P)⁻¹: a tridiagonal
+        solve with N right-hand sides (a Thomas sweep without pivoting: ∂R/∂P must be diagonally dominant), banded
+        products and an (N+1)² LU. Same LU size as "elastic", 1.3–1.5× its factorisation time at 320 cells.
+        "dense": partial-pivoting LU of the whole Jacobian (the reference).
         """
+        if self.num.linear_solver == "elastic":
+            return self._elastic_solver(v, tr)
         n, c = self.n, self.ct.case
         if self.num.linear_solver == "dense":
             def factor(y):
@@ -258,6 +274,60 @@ class Model(eqx.Module):
 
         return factor, solve
 
+    def _elastic_solver(self, v, tr):
+        n, c = self.n, self.ct.case
+        dx, pr = self.grid.dx, self.p_ref
+        if self.Kinv_t is None:
+            ops = elastic_operators(self.grid)
+            KT, k0 = ops.Kinv_t, ops.k0
+        else:
+            KT, k0 = self.Kinv_t, self.k0
+        b_ = 2 if self.num.couette == "upwind2" else 1
+        idx = jnp.arange(n)
+        zero = jnp.zeros(1)
+
+        def tri(t, z):  # ∂R/∂P @ z, t = (lo, di, up) with the ends zeroed
+            lo, di, up = t
+            return di * z + lo * jnp.concatenate([zero, z[:-1]]) + up * jnp.concatenate([z[1:], zero])
+
+        def factor(y):
+            B = self._blocks(y, v, tr)
+            lo, di, up = B["rp"]
+            t = (jnp.concatenate([zero, lo[1:]]), di, jnp.concatenate([up[:-1], zero]))
+            D, C, kh = B["dg"], B["dpc"], B["kh"]
+            # Sᵀ, assembled transposed (solved with trans, so LAPACK needs no N² layout copy):
+            # −D_j (∂R/∂P K⁻¹)ᵀ[j, i] = −D_j (lo_i K⁻ᵀ[j, i−1] + di_i K⁻ᵀ[j, i] + up_i K⁻ᵀ[j, i+1]) ...
+            KTp = jnp.pad(KT, ((0, 0), (1, 1)))
+            St = -D[:, None] * (t[0][None, :] * KTp[:, :-2] + t[1][None, :] * KTp[:, 1:-1] + t[2][None, :] * KTp[:, 2:])
+            # ... + the banded (k/h) p_ref ∂R/∂ln π − (k/h) ∂R/∂P diag(∂p_c), transposed: entry (i + o, i)
+            rows, vals = [], []
+            for o, d in zip(range(-b_, b_ + 1), B["dl"]):  # ∂R/∂ln π[i, i+o] = d[i] (zero past the ends)
+                rows.append(jnp.clip(idx + o, 0, n - 1))
+                vals.append((kh * pr) * d)
+            for o, d in zip((-1, 0, 1), t):  # ∂R/∂P[i, i+o] = d[i]
+                j = jnp.clip(idx + o, 0, n - 1)
+                rows.append(j)
+                vals.append(-kh * C[j] * d)
+            St = St.at[jnp.concatenate(rows), jnp.tile(idx, len(rows))].add(jnp.concatenate(vals))
+            m1 = jnp.sum(KT, axis=0)  # K⁻¹ 1
+            kd = KT @ dx  # K⁻ᵀ dx
+            Rt = jnp.block([[St, (-kd * D)[:, None]], [tri(t, m1)[None, :], jnp.sum(kd)[None, None]]])
+            lu, piv = jax.scipy.linalg.lu_factor(Rt)
+            iperm = jnp.argsort(jax.lax.linalg.lu_pivots_to_permutation(piv, n + 1))
+            return dict(lu=lu, iperm=iperm, t=t, D=D, C=C, kh=kh, kd=kd)
+
+        def solve(f, rhs):
+            bg, br, bw = rhs[:n], rhs[n : 2 * n], rhs[2 * n]
+            kh = f["kh"]
+            red = jnp.concatenate([(kh * pr) * br - tri(f["t"], bg @ KT), (c.load * kh * bw - f["kd"] @ bg)[None]])
+            sol = _lu_solve_t(f["lu"], f["iperm"], red)
+            dl, dU = sol[:n], sol[n]
+            cq = (bg - f["D"] * dl + dU) @ KT  # (k/h) q
+            dP = (cq / kh - f["C"] * dl) / pr
+            return jnp.concatenate([dl, dP, (dU - k0 @ cq)[None]])
+
+        return factor, solve
+
     def block_norms(self, r):
         """Max-norm of each residual block: gap, Reynolds, load."""
         n = self.n
@@ -285,8 +355,8 @@ class Model(eqx.Module):
         return jnp.concatenate([lp, jnp.zeros(self.n), lu[None]])
 
     def remap(self, y_old, old: "Model"):
-        """Map a state from another grid (continuation in speed): gap and p_fluid interpolated in x, the gap
-        extended by x²/(2R) beyond the old domain."""
+        """Map a state from another grid (continuation in speed): ln π and p_fluid interpolated in x; beyond the
+        old domain the gap is extended by x²/(2R) and converted to ln π."""
         F = old.fields(y_old)
         x_old, x = old.grid.x, self.grid.x
         R = self.ct.case.radius
@@ -295,5 +365,9 @@ class Model(eqx.Module):
         g = jnp.where(x < edge_l, F["gap"][0] + (x**2 - edge_l**2) / (2 * R), g)
         g = jnp.where(x > edge_r, F["gap"][-1] + (x**2 - edge_r**2) / (2 * R), g)
         P = jnp.interp(x, x_old, y_old[old.n : 2 * old.n], left=0.0, right=0.0) * (old.p_ref / self.p_ref)
-        lp = self.ct.tab.log_pi_of_s_fn(g / self.ct.case.h_rms)
+        # ln π itself inside the old domain (exact where the grids coincide; the gap → ln π table inversion would
+        # add its own ~1e-4 error to every warm start), from the extended gap outside
+        inside = (x >= edge_l) & (x <= edge_r)
+        lp = jnp.where(inside, jnp.interp(x, x_old, y_old[: old.n]),
+                       self.ct.tab.log_pi_of_s_fn(g / self.ct.case.h_rms))
         return jnp.concatenate([lp, P, y_old[-1:]])

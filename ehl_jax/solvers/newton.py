@@ -1,6 +1,6 @@
 """Damped Newton's method for F(y; θ) = 0 with implicit differentiation (custom JVP at the root).
 
-* Linear systems by the caller's factorisation (``linsolve``: for the line contact the Schur complement of
+* Linear systems by the caller's factorisation (``linsolve``: for the line contact the reduced (N+1)² system of
   :meth:`Model.linear_solver`), or by default an LU of the forward-mode Jacobian.
 * Step control: the step is scaled so that no ln p_cont entry changes by more than ``max_dlog``; then
   backtracking (halving, Armijo on ½‖F‖²) up to 12 times. A trial step that yields a non-finite residual counts as

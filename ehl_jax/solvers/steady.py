@@ -22,7 +22,7 @@ import numpy as np
 from .. import _config  # noqa: F401
 from ..errors import ConvergenceError, ParameterError
 from ..friction import FIELDS, SCALARS, observables
-from ..line_contact.elasticity import unit_influence_matrix
+from ..line_contact.elasticity import unit_elastic_operators, unit_influence_matrix
 from ..line_contact.grid import Numerics, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
@@ -77,11 +77,13 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
     burns max_iter iterations per speed, and :func:`_repair` marches them again from the repaired state.
     """
     ct = CaseTables(tab, case)
-    M = unit_influence_matrix(num)  # the same for every speed's grid: built once, not per speed
+    # the same for every speed's grid (x/ℓ only): built once, not per speed
+    ops = unit_elastic_operators(num) if num.linear_solver == "elastic" else None
+    M = unit_influence_matrix(num) if ops is None else None
 
     def step(carry, v):
         y1, e1, s1, y2, e2, s2, n_ok, dead = carry
-        model = Model.build(ct, v, num, M=M)
+        model = Model.build(ct, v, num, M=M, ops=ops)
         g1 = model.remap(y1, _old_model(ct, e1, num))
         g2 = model.remap(y2, _old_model(ct, e2, num))
         sv = _cont_param(v)
@@ -218,7 +220,7 @@ def _pseudo_transient(case, tab, v, y_from, ell_from, num: Numerics):
     model = Model.build(ct, v, num)
     y0 = model.remap(y_from, _old_model(ct, ell_from, num))
     # a time step that needs many Newton iterations is better cut than iterated
-    stepper = Model(ct=ct, grid=model.grid, M=model.M, num=dataclasses.replace(num, max_iter=PTC_MAX_ITER))
+    stepper = dataclasses.replace(model, num=dataclasses.replace(num, max_iter=PTC_MAX_ITER))
 
     def cond(c):
         _, dt, k, done = c

@@ -37,7 +37,7 @@ Error estimate (``error_check=True``): the window of ERROR_WINDOW steps ending a
 Richardson-scaled by 2^p/(2^p − 1), is reported in ``result.error_estimate`` (absolute and relative to max|μ|).
 On the seed's Fig. 7 and 9 runs it matched the change of μ under halving all steps of the run to within 20 %.
 
-Performance: the per-step factorisation (the Schur complement's (N+1)² LU, :meth:`Model.linear_solver`) dominates. On a busy 2-core CPU scipy's OpenBLAS
+Performance: the per-step factorisation (the reduced (N+1)² LU of :meth:`Model.linear_solver`) dominates. On a busy 2-core CPU scipy's OpenBLAS
 threads spin (a 201×201 LU took 125 ms instead of 0.7 ms), so :func:`transient` runs with one BLAS thread
 (:func:`single_thread_blas`; set ``OPENBLAS_NUM_THREADS`` to override).
 
@@ -77,7 +77,7 @@ from .. import _config  # noqa: F401
 from ..errors import ConvergenceError, ParameterError
 from ..friction import FIELDS, SCALARS, observables
 from ..kinematics import Kinematics, as_kinematics
-from ..line_contact.elasticity import influence_matrix
+from ..line_contact.elasticity import influence_matrix, unit_elastic_operators
 from ..line_contact.grid import Numerics, length_scale, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
@@ -422,6 +422,9 @@ def refine_grid(t, factor: int = 2) -> np.ndarray:
 # -- the jitted pieces ----------------------------------------------------------------------------------------------
 def _model(case, tab, ell, num) -> Model:
     grid = make_grid(ell, num)
+    if num.linear_solver == "elastic":  # the operators depend on x/ℓ only (constants of the compiled step)
+        ops = unit_elastic_operators(num)
+        return Model(ct=CaseTables(tab, case), grid=grid, M=ops.M, num=num, Kinv_t=ops.Kinv_t, k0=ops.k0)
     return Model(ct=CaseTables(tab, case), grid=grid, M=influence_matrix(grid), num=num)
 
 
