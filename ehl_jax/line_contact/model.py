@@ -295,11 +295,15 @@ class Model(eqx.Module):
             lo, di, up = B["rp"]
             t = (jnp.concatenate([zero, lo[1:]]), di, jnp.concatenate([up[:-1], zero]))
             D, C, kh = B["dg"], B["dpc"], B["kh"]
-            # Sᵀ, assembled transposed (solved with trans, so LAPACK needs no N² layout copy):
-            # −D_j (∂R/∂P K⁻¹)ᵀ[j, i] = −D_j (lo_i K⁻ᵀ[j, i−1] + di_i K⁻ᵀ[j, i] + up_i K⁻ᵀ[j, i+1]) ...
-            KTp = jnp.pad(KT, ((0, 0), (1, 1)))
-            St = -D[:, None] * (t[0][None, :] * KTp[:, :-2] + t[1][None, :] * KTp[:, 1:-1] + t[2][None, :] * KTp[:, 2:])
-            # ... + the banded (k/h) p_ref ∂R/∂ln π − (k/h) ∂R/∂P diag(∂p_c), transposed: entry (i + o, i)
+            # Rᵀ = [[Sᵀ, −D∘K⁻ᵀdx], [(∂R/∂P K⁻¹1)ᵀ, Σ K⁻ᵀdx]], assembled transposed (solved with trans, so LAPACK
+            # needs no N² layout copy). One fused pass writes the dense part of all (N+1)²:
+            # −D_j (∂R/∂P K⁻¹)ᵀ[j, i] = −D_j (lo_i K⁻ᵀ[j, i−1] + di_i K⁻ᵀ[j, i] + up_i K⁻ᵀ[j, i+1]) (zero in row and
+            # column N); then one scatter adds the banded (k/h) p_ref ∂R/∂ln π − (k/h) ∂R/∂P diag(∂p_c) (transposed:
+            # entry (i + o, i)) and the last row and column in place.
+            ext = lambda a: jnp.concatenate([a, zero])  # noqa: E731
+            KTp = jnp.pad(KT, ((0, 1), (1, 2)))
+            tl, td, tu = (ext(a)[None, :] for a in t)
+            Rt = -ext(D)[:, None] * (tl * KTp[:, :-2] + td * KTp[:, 1:-1] + tu * KTp[:, 2:])
             rows, vals = [], []
             for o, d in zip(range(-b_, b_ + 1), B["dl"]):  # ∂R/∂ln π[i, i+o] = d[i] (zero past the ends)
                 rows.append(jnp.clip(idx + o, 0, n - 1))
@@ -308,12 +312,16 @@ class Model(eqx.Module):
                 j = jnp.clip(idx + o, 0, n - 1)
                 rows.append(j)
                 vals.append(-kh * C[j] * d)
-            St = St.at[jnp.concatenate(rows), jnp.tile(idx, len(rows))].add(jnp.concatenate(vals))
             m1 = jnp.sum(KT, axis=0)  # K⁻¹ 1
             kd = KT @ dx  # K⁻ᵀ dx
-            Rt = jnp.block([[St, (-kd * D)[:, None]], [tri(t, m1)[None, :], jnp.sum(kd)[None, None]]])
-            lu, piv = jax.scipy.linalg.lu_factor(Rt)
-            iperm = jnp.argsort(jax.lax.linalg.lu_pivots_to_permutation(piv, n + 1))
+            cols = [idx] * len(rows)
+            last = jnp.full(n, n)
+            rows += [idx, last, jnp.asarray([n])]
+            cols += [last, idx, jnp.asarray([n])]
+            vals += [-kd * D, tri(t, m1), jnp.sum(kd)[None]]
+            Rt = Rt.at[jnp.concatenate(rows), jnp.concatenate(cols)].add(jnp.concatenate(vals))
+            lu, _, perm = jax.lax.linalg.lu(Rt)
+            iperm = jnp.argsort(perm)
             return dict(lu=lu, iperm=iperm, t=t, D=D, C=C, kh=kh, kd=kd)
 
         def solve(f, rhs):
