@@ -85,10 +85,9 @@ class Model(eqx.Module):
         influence matrix (and the kernel inverse of the "elastic" solver), if already at hand — they depend on the
         grid only through x/ℓ, i.e. on ``num`` alone (:func:`unit_elastic_operators`); else built here."""
         grid = make_grid(length_scale(ct.case, speed_for_grid), num)
-        if ops is not None:
-            return cls(ct=ct, grid=grid, M=ops.M, num=num, Kinv_t=ops.Kinv_t, k0=ops.k0)
-        if M is None and num.linear_solver == "elastic":
+        if ops is None and M is None and num.linear_solver == "elastic":
             ops = elastic_operators(grid)
+        if ops is not None:
             return cls(ct=ct, grid=grid, M=ops.M, num=num, Kinv_t=ops.Kinv_t, k0=ops.k0)
         return cls(ct=ct, grid=grid, M=influence_matrix(grid) if M is None else M, num=num)
 
