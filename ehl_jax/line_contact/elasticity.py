@@ -43,16 +43,21 @@ class ElasticOperators(eqx.Module):
     M itself is nearly singular (cond ≈ 1e12 at 320 cells): a pressure whose displacement is uniform moves every
     point with the centre, and u0 is measured from the centre. K is not (cond ≈ 1e4 at 320 cells on ±16ℓ: the
     interval's logarithmic capacity, 8ℓ, is far from 1ℓ), so the solver inverts K and carries the rank-one part
-    1 k0ᵀ with the u0 unknown."""
+    1 k0ᵀ with the u0 unknown. ``Kinv_1`` = K⁻¹1 and ``Kinv_dx`` = K⁻ᵀ(Δx/ℓ) are the two products of K⁻¹ that every
+    factorisation needs, kept so that it does not recompute them (two N² passes each)."""
 
     M: jax.Array
     Kinv_t: jax.Array
     k0: jax.Array
+    Kinv_1: jax.Array
+    Kinv_dx: jax.Array
 
 
 def elastic_operators(grid) -> ElasticOperators:
     K, k0 = _kernel_parts(grid)
-    return ElasticOperators(M=K - k0[None, :], Kinv_t=jnp.linalg.inv(K).T, k0=k0)
+    KT = jnp.linalg.inv(K).T
+    return ElasticOperators(M=K - k0[None, :], Kinv_t=KT, k0=k0, Kinv_1=jnp.sum(KT, axis=0),
+                            Kinv_dx=KT @ (grid.dx / grid.ell))
 
 
 def unit_elastic_operators(num) -> ElasticOperators:

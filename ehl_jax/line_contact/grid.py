@@ -21,8 +21,10 @@ class Numerics(eqx.Module):
     (0 < κ; larger = finer centre); couette: "upwind2" (second-order upwind, default), "upwind" (first order)
     or "central" (the seed's central differences) — see :mod:`ehl_jax.line_contact.reynolds`; phi_floor: conductance floor, K = ū³φ_p + φ_floor h_rms³ (a leak
     through a gap of φ_floor^⅓ h_rms), so that percolated (A/A0 ≥ ½) regions, where ū³φ_p = 0, stay well posed
-    (spec §16 item 2); fb_eps: smoothing of the Fischer–Burmeister
-    cavitation complementarity; tol: max-norm tolerance on every scaled residual; max_iter: Newton iterations;
+    (spec §16 item 2); complementarity: the smoothed NCP function of the cavitation condition, "chks" (smoothed
+    minimum, default) or "fb" (Fischer–Burmeister) — both solve p·R = ε², so they have the same solution; chks
+    needs fewer Newton iterations where the cavitation front moves (see :mod:`ehl_jax.line_contact.reynolds`);
+    fb_eps: its smoothing ε (the name is kept from when FB was the only choice); tol: max-norm tolerance on every scaled residual; max_iter: Newton iterations;
     max_dlog: largest change of ln p_cont per Newton step; linear_solver: "elastic" (eliminate the pressure through
     the gap rows with the inverse log-kernel matrix, then an (N+1)² LU; default), "schur" (eliminate the fluid
     pressure through the tridiagonal ∂R/∂P block, then an (N+1)² LU) or "dense" (LU of the whole (2N+1)² Jacobian) —
@@ -39,11 +41,13 @@ class Numerics(eqx.Module):
     max_iter: int = eqx.field(static=True, default=100)
     max_dlog: float = eqx.field(static=True, default=2.0)
     linear_solver: str = eqx.field(static=True, default="elastic")
+    complementarity: str = eqx.field(static=True, default="chks")
 
     def __check_init__(self):
         from ..errors import ParameterError
 
-        choices = dict(couette=("upwind2", "upwind", "central"), linear_solver=("elastic", "schur", "dense"))
+        choices = dict(couette=("upwind2", "upwind", "central"), linear_solver=("elastic", "schur", "dense"),
+                       complementarity=("chks", "fb"))
         for name, ok in choices.items():
             if getattr(self, name) not in ok:
                 raise ParameterError(f"Numerics.{name}", getattr(self, name), "", " or ".join(map(repr, ok)))

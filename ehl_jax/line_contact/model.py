@@ -7,8 +7,9 @@ ln π is linear in ū) to hard contact (where ū(π) is smooth while p_cont(ū) 
 
 Scaled residuals (each dimensionless, tested in the max norm):
 * gap: (ū_i − ū_elastic,i)/h_rms;
-* Reynolds: FB(P_i, R_i) with R_i = (net outflow of cell i)/Q_i, Q_i = p_ref(G_{i−½} + G_{i+½}) + ½|v|ū_i, so R_i
-  is an equivalent pressure error in units of p_ref = 2w/(πℓ). FB(a, b) = 0 ⇔ a ≥ 0, b ≥ 0, ab = ε²: p_fluid = 0 only where the
+* Reynolds: φ(P_i, R_i) with R_i = (net outflow of cell i)/Q_i, Q_i = p_ref(G_{i−½} + G_{i+½}) + ½|v|ū_i, so R_i
+  is an equivalent pressure error in units of p_ref = 2w/(πℓ). φ is a smoothed NCP function (``Numerics.complementarity``:
+  the smoothed minimum "chks", default, or Fischer–Burmeister "fb"): φ(a, b) = 0 ⇔ a ≥ 0, b ≥ 0, ab = ε²: p_fluid = 0 only where the
   film would otherwise lose fluid (diverging gap at the outlet), Reynolds/Swift–Stieber-type cavitation (spec §9.3);
 * load: (∫p0 dx − w)/w.
 """
@@ -20,9 +21,9 @@ import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
-from .elasticity import elastic_gap, elastic_operators, influence_matrix
+from .elasticity import ElasticOperators, elastic_gap, elastic_operators, influence_matrix
 from .grid import Grid, Numerics, length_scale, make_grid
-from .reynolds import face_fluxes, fischer_burmeister, net_outflow
+from .reynolds import COMPLEMENTARITY, face_fluxes, net_outflow
 
 
 def _thomas_t(lo, di, up, B):
@@ -50,14 +51,18 @@ def _thomas_t(lo, di, up, B):
     return Z
 
 
+def _inverse_permutation(perm):
+    """argsort of a permutation, by one scatter (a sort costs ~10× more at 321)."""
+    return jnp.zeros_like(perm).at[perm].set(jnp.arange(perm.shape[0], dtype=perm.dtype))
+
+
 def _lu_solve_t(lu, iperm, b):
     """x with Aᵀx = b from the LU factors of A (P A = L U; iperm the inverse of P's row permutation): Uᵀ Lᵀ P x = b.
-    The triangular solves take luᵀ (lower triangle Uᵀ, strict upper Lᵀ): LAPACK wants column-major operands, and the
-    column-major luᵀ is the row-major lu, so XLA passes it without the N² transposing copy it makes for lu itself
-    (8× faster at 321²). A gather, not a scatter, applies Pᵀ, so that JAX can transpose the solve (reverse mode)."""
-    luT = lu.T
-    x = jax.lax.linalg.triangular_solve(luT, b[:, None], left_side=True, lower=True)
-    x = jax.lax.linalg.triangular_solve(luT, x, left_side=True, lower=False, unit_diagonal=True)
+    The triangular solves take lu itself with ``transpose_a``: getrf leaves it column-major, as LAPACK's trsm wants
+    it, so XLA passes it without an N² copy (luᵀ would need a transposing one). A gather, not a scatter, applies Pᵀ,
+    so that JAX can transpose the solve (reverse mode)."""
+    x = jax.lax.linalg.triangular_solve(lu, b[:, None], left_side=True, lower=False, transpose_a=True)
+    x = jax.lax.linalg.triangular_solve(lu, x, left_side=True, lower=True, unit_diagonal=True, transpose_a=True)
     return x[iperm, 0]
 
 class Transient(eqx.Module):
@@ -76,8 +81,7 @@ class Model(eqx.Module):
     grid: Grid
     M: jax.Array
     num: Numerics = eqx.field(static=True)
-    Kinv_t: jax.Array | None = None  # (K⁻¹)ᵀ and k0 of ElasticOperators, for the "elastic" linear solver
-    k0: jax.Array | None = None
+    ops: ElasticOperators | None = None  # K⁻¹ and its products, for the "elastic" linear solver
 
     @classmethod
     def build(cls, ct, speed_for_grid, num: Numerics, M=None, ops=None):
@@ -88,7 +92,7 @@ class Model(eqx.Module):
         if ops is None and M is None and num.linear_solver == "elastic":
             ops = elastic_operators(grid)
         if ops is not None:
-            return cls(ct=ct, grid=grid, M=ops.M, num=num, Kinv_t=ops.Kinv_t, k0=ops.k0)
+            return cls(ct=ct, grid=grid, M=ops.M, num=num, ops=ops)
         return cls(ct=ct, grid=grid, M=influence_matrix(grid) if M is None else M, num=num)
 
     @property
@@ -123,7 +127,7 @@ class Model(eqx.Module):
         return net_outflow(J), G
 
     def _reynolds_rows(self, lp, P, lu, v, tr):
-        """Complementarity rows FB(P_i, R_i): local in (ln π, P) — row i touches cells i−b … i+b only."""
+        """Complementarity rows φ(P_i, R_i): local in (ln π, P) — row i touches cells i−b … i+b only."""
         y = jnp.concatenate([lp, P, lu[None]])
         F = self.fields(y)
         out, G = self.outflow(F, v)
@@ -131,7 +135,7 @@ class Model(eqx.Module):
         if tr is not None:
             out = self.grid.dx * (F["gap"] - tr.gap_prev) / tr.dt + tr.theta * out + (1.0 - tr.theta) * tr.out_prev
             Q = Q + self.grid.dx * F["gap"] / tr.dt
-        return fischer_burmeister(P, out / Q, self.num.fb_eps)
+        return COMPLEMENTARITY[self.num.complementarity](P, out / Q, self.num.fb_eps)
 
     def residual(self, y, v, tr: Transient | None = None):
         """Scaled residual vector (2N+1,) at sliding speed v (m/s); with ``tr`` the θ-method time step."""
@@ -249,7 +253,7 @@ class Model(eqx.Module):
             B = self._blocks(y, v, tr)
             lo, di, up = B["rp"]
             # Z = Yᵀ = (∂R/∂P)⁻ᵀ Mᵀ and w = (∂R/∂P)⁻ᵀ a_p by one Thomas sweep over the rows (N + 1 right-hand sides;
-            # ∂R/∂P is diagonally dominant — Poiseuille conductances plus the FB weights — so no pivoting is needed,
+            # ∂R/∂P is diagonally dominant — Poiseuille conductances plus the NCP weights — so no pivoting is needed,
             # and a row-wise scan is ~4× faster than LAPACK gtsv, whose inner loop strides across the columns)
             ap = pr * dx / c.load
             Zw = _thomas_t(lo, di, up, jnp.concatenate([self.M.T, ap[:, None]], axis=1))
@@ -260,7 +264,7 @@ class Model(eqx.Module):
             row = B["dpc"] * dx / c.load - band_tmul(w, B["dl"], b_)
             Rt = jnp.block([[St, row[:, None]], [-jnp.ones((1, n)), jnp.zeros((1, 1))]])
             lu, piv = jax.scipy.linalg.lu_factor(Rt)
-            iperm = jnp.argsort(jax.lax.linalg.lu_pivots_to_permutation(piv, n + 1))
+            iperm = _inverse_permutation(jax.lax.linalg.lu_pivots_to_permutation(piv, n + 1))
             return dict(lu=lu, iperm=iperm, Z=Z, w=w, rp=B["rp"], dl=B["dl"], kh=B["kh"])
 
         def solve(f, rhs):
@@ -276,11 +280,8 @@ class Model(eqx.Module):
     def _elastic_solver(self, v, tr):
         n, c = self.n, self.ct.case
         dx, pr = self.grid.dx, self.p_ref
-        if self.Kinv_t is None:
-            ops = elastic_operators(self.grid)
-            KT, k0 = ops.Kinv_t, ops.k0
-        else:
-            KT, k0 = self.Kinv_t, self.k0
+        ops = elastic_operators(self.grid) if self.ops is None else self.ops
+        KT, k0 = ops.Kinv_t, ops.k0
         b_ = 2 if self.num.couette == "upwind2" else 1
         idx = jnp.arange(n)
         zero = jnp.zeros(1)
@@ -311,8 +312,8 @@ class Model(eqx.Module):
                 j = jnp.clip(idx + o, 0, n - 1)
                 rows.append(j)
                 vals.append(-kh * C[j] * d)
-            m1 = jnp.sum(KT, axis=0)  # K⁻¹ 1
-            kd = KT @ dx  # K⁻ᵀ dx
+            m1 = ops.Kinv_1  # K⁻¹ 1
+            kd = self.grid.ell * ops.Kinv_dx  # K⁻ᵀ dx
             cols = [idx] * len(rows)
             last = jnp.full(n, n)
             rows += [idx, last, jnp.asarray([n])]
@@ -320,8 +321,7 @@ class Model(eqx.Module):
             vals += [-kd * D, tri(t, m1), jnp.sum(kd)[None]]
             Rt = Rt.at[jnp.concatenate(rows), jnp.concatenate(cols)].add(jnp.concatenate(vals))
             lu, _, perm = jax.lax.linalg.lu(Rt)
-            iperm = jnp.argsort(perm)
-            return dict(lu=lu, iperm=iperm, t=t, D=D, C=C, kh=kh, kd=kd)
+            return dict(lu=lu, iperm=_inverse_permutation(perm), t=t, D=D, C=C, kh=kh, kd=kd)
 
         def solve(f, rhs):
             bg, br, bw = rhs[:n], rhs[n : 2 * n], rhs[2 * n]

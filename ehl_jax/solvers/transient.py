@@ -424,7 +424,7 @@ def _model(case, tab, ell, num) -> Model:
     grid = make_grid(ell, num)
     if num.linear_solver == "elastic":  # the operators depend on x/ℓ only (constants of the compiled step)
         ops = unit_elastic_operators(num)
-        return Model(ct=CaseTables(tab, case), grid=grid, M=ops.M, num=num, Kinv_t=ops.Kinv_t, k0=ops.k0)
+        return Model(ct=CaseTables(tab, case), grid=grid, M=ops.M, num=num, ops=ops)
     return Model(ct=CaseTables(tab, case), grid=grid, M=influence_matrix(grid), num=num)
 
 
