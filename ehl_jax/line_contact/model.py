@@ -65,6 +65,10 @@ def _lu_solve_t(lu, iperm, b):
     x = jax.lax.linalg.triangular_solve(lu, x, left_side=True, lower=True, unit_diagonal=True, transpose_a=True)
     return x[iperm, 0]
 
+#: relative round-off allowance of the gap rows in the convergence test (:meth:`Model.test_weights`)
+GAP_ROUNDOFF = 1e-4
+
+
 class Transient(eqx.Module):
     """Time-step data for the θ-method: ū^n, net outflow^n, Δt and θ (1 = implicit Euler, ½ = Crank–Nicolson)."""
 
@@ -335,9 +339,22 @@ class Model(eqx.Module):
 
         return factor, solve
 
-    def block_norms(self, r):
-        """Max-norm of each residual block: gap, Reynolds, load."""
+    def test_weights(self, y):
+        """Factors of |residual| in the convergence test (the Newton iterates do not depend on them): 1, except for
+        the gap rows, h/(h + GAP_ROUNDOFF·ū). The gap row (ū − ū_elastic)/h has a round-off floor of ~1e-16 ū/h: where
+        the gap is 10⁶ h_rms (the far field of a smooth, stiff contact, h_rms = 1 nm) that is the tolerance itself,
+        and Newton would hunt for lucky round-off (20–40 iterations per speed); the weight demands a relative gap
+        accuracy of tol·GAP_ROUNDOFF (1e-13) there instead, and changes nothing where ū ≲ 100 h_rms (< 1 %)."""
+        h = self.ct.case.h_rms
+        gap = self.ct.gap_of(y[: self.n])
+        return jnp.concatenate([h / (h + GAP_ROUNDOFF * gap), jnp.ones(self.n + 1)])
+
+    def block_norms(self, r, y=None):
+        """Max-norm of each residual block: gap, Reynolds, load (weighted as in the convergence test if y is
+        given)."""
         n = self.n
+        if y is not None:
+            r = r * self.test_weights(y)
         return jnp.stack([jnp.max(jnp.abs(r[:n])), jnp.max(jnp.abs(r[n : 2 * n])), jnp.abs(r[2 * n])])
 
     # -- initial guesses --------------------------------------------------------------------------------------

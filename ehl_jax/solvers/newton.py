@@ -66,7 +66,7 @@ def _at_root_jvp(primals, tangents, *, F, linsolve):
 
 
 def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_dlog: float, n_log: int,
-                 chord: int = 4, linsolve: Callable | None = None):
+                 chord: int = 4, linsolve: Callable | None = None, weights: Callable | None = None):
     """Solve F(y, args) = 0 from y0; the root is differentiable in ``args`` (any pytree; its inexact arrays) by
     the implicit function theorem. ``n_log``: the first n_log entries are logarithms (step-limited);
     ``linsolve(args)`` → ``(factor(y), solve(factors, b))`` for the linear systems J(y)·d = b (default: LU of
@@ -78,6 +78,9 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
     ‖Δ̄‖ ≤ (1 − t/4)‖Δy‖. Unlike a test on ‖F‖, it does not depend on how the equations are scaled — which
     matters here: the far-field gap rows of a line contact respond to the total load through the log kernel
     and would otherwise dominate a residual-norm merit function and stall the iteration.
+
+    ``weights(y, args)``: per-equation factors (≤ 1) of |F| in the convergence test max|w·F| ≤ tol (default 1),
+    for equations whose round-off floor would otherwise reach the tolerance; the iterates do not depend on them.
     """
 
     if linsolve is None:
@@ -89,6 +92,9 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
     def Fc(y):
         return F(y, args_c)
 
+    def rnorm(y, r):
+        return jnp.max(jnp.abs(r) if weights is None else jnp.abs(r) * weights(y, args_c))
+
     def finite_norm(v):
         ok = jnp.all(jnp.isfinite(v))
         return jnp.where(ok, jnp.linalg.norm(v), jnp.inf)
@@ -96,7 +102,7 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
     def solve(y_init):
         def cond(c):
             y, r, it, stalled = c
-            return (jnp.max(jnp.abs(r)) > tol) & (it < max_iter) & (~stalled)
+            return (rnorm(y, r) > tol) & (it < max_iter) & (~stalled)
 
         def body(c):
             y, r, it, _ = c
@@ -129,7 +135,7 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
             # fallback: the smallest trial still lowers the residual norm (Armijo on ‖F‖)
             accept = accept | (jnp.all(jnp.isfinite(rt)) & (jnp.linalg.norm(rt) < (1.0 - 1e-4 * t) * jnp.linalg.norm(r)))
             # a converged-to-round-off correction may not shrink any further: accept it if the residual is small
-            accept = accept | (jnp.all(jnp.isfinite(rt)) & (jnp.max(jnp.abs(rt)) <= tol))
+            accept = accept | (jnp.all(jnp.isfinite(rt)) & (rnorm(y + t * dy, rt) <= tol))
             y_new = jnp.where(accept, y + t * dy, y)
             r_new = jnp.where(accept, rt, r)
 
@@ -140,7 +146,7 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
             # is the line search's simplified correction, not solved again).
             def ch_cond(s):
                 yc, rc, d, nd, dprev, k, go = s
-                return go & (nd <= 0.5 * dprev) & (jnp.max(jnp.abs(rc)) > tol) & (k < chord)
+                return go & (nd <= 0.5 * dprev) & (rnorm(yc, rc) > tol) & (k < chord)
 
             def ch_body(s):
                 yc, rc, d, nd, dprev, k, _ = s
@@ -157,7 +163,7 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
 
         r0 = Fc(y_init)
         y, r, it, stalled = jax.lax.while_loop(cond, body, (y_init, r0, jnp.asarray(0), jnp.asarray(False)))
-        rn = jnp.where(jnp.all(jnp.isfinite(r)), jnp.max(jnp.abs(r)), jnp.inf)
+        rn = jnp.where(jnp.all(jnp.isfinite(r)), rnorm(y, r), jnp.inf)
         return y, NewtonStatus(rn <= tol, it.astype(jnp.int32), rn)
 
     y, status = solve(jax.lax.stop_gradient(y0))

@@ -39,6 +39,10 @@ def _residual(y, args):
     return model.residual(y, v, tr)
 
 
+def _weights(y, args):
+    return args[0].test_weights(y)
+
+
 def _linsolve(args):
     model, v, tr = args
     return model.linear_solver(v, tr)
@@ -51,7 +55,7 @@ def solve_state(model: Model, v, guess, tr: Transient | None = None, max_iter=No
     num = model.num
     return newton_solve(_residual, guess, (model, v, tr), tol=num.tol,
                         max_iter=num.max_iter if max_iter is None else max_iter,
-                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve)
+                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve, weights=_weights)
 
 
 def _solve(model: Model, v, guess):
@@ -94,7 +98,7 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
         y, st = solve_state(model, v, g1 + w * (g1 - g2), max_iter=jnp.where(dead, 0, num.max_iter))
         y, st = jax.lax.cond(st.converged | dead, lambda: (y, st), lambda: _solve(model, v, g1))
         obs = observables(model, y, v)
-        res = model.block_norms(model.residual(y, v))
+        res = model.block_norms(model.residual(y, v), y)
         ok = st.converged
         new = (y, model.grid.ell, sv, y1, e1, s1, n_ok + 1, dead)
         carry = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, carry)
@@ -125,6 +129,39 @@ def _dry_start(case, tab, v, num: Numerics):
     # ℓ as a strongly typed float64 (it is weakly typed here), the type of the converged ℓ the repairs march from:
     # one compiled _march_padded serves both
     return model.dry_guess(), jnp.asarray(model.grid.ell, dtype=jnp.float64)
+
+
+#: the first speed is solved first on a grid of n_cells // COARSE_FACTOR cells (when that is ≥ COARSE_MIN_CELLS)
+COARSE_FACTOR, COARSE_MIN_CELLS = 4, 40
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _coarse_start(case, tab, v, num: Numerics):
+    """The start of a march at speed v: the rough-Hertz guess solved at v on a grid of a quarter of the cells, then
+    interpolated to the full grid (:meth:`Model.remap`); the plain rough-Hertz guess where that solve fails.
+
+    From the dry guess, Newton spends most of its first solve moving the outlet cavitation front, one or two cells
+    per iteration (the complementarity rows change branch only where the last iterate crossed over): 15 of the 137
+    iterations of the default curve, 21 for steel-silica. On the coarse grid the front has a quarter of the cells to
+    travel at 1/20 the cost per iteration, and from its interpolated solution the full grid needs two iterations."""
+    numc = dataclasses.replace(num, n_cells=num.n_cells // COARSE_FACTOR)
+    ct = CaseTables(tab, case)
+    coarse = Model.build(ct, v, numc)
+    y, st = solve_state(coarse, v, coarse.dry_guess())
+    fine = Model.build(ct, v, num)
+    start = jnp.where(st.converged, fine.remap(y, coarse), fine.dry_guess())
+    return start, jnp.asarray(fine.grid.ell, dtype=jnp.float64)
+
+
+def _start(case, tab, v, num: Numerics):
+    """(state, ℓ) to march from towards the first speed v: :func:`_coarse_start` on grids of ≥ 4·COARSE_MIN_CELLS
+    cells, else the rough-Hertz guess (:func:`_dry_start`) at v → 0. Not differentiated (the march's solves are
+    differentiated implicitly at their roots; where they start does not matter)."""
+    case, tab = jax.tree_util.tree_map(
+        lambda a: jax.lax.stop_gradient(a) if eqx.is_inexact_array(a) else a, (case, tab))
+    if num.n_cells // COARSE_FACTOR >= COARSE_MIN_CELLS:
+        return _coarse_start(case, tab, v, num)
+    return _dry_start(case, tab, jnp.sign(v) * jnp.minimum(jnp.abs(v), 1e-9), num)
 
 
 def _anonymous(case):
@@ -240,7 +277,7 @@ def _pseudo_transient(case, tab, v, y_from, ell_from, num: Numerics):
     y, _, _, _ = jax.lax.while_loop(cond, body, init)
     y, st = _solve(model, v, y)
     obs = observables(model, y, v)
-    res = model.block_norms(model.residual(y, v))
+    res = model.block_norms(model.residual(y, v), y)
     return obs, y, model.grid.ell, st, res
 
 
@@ -277,8 +314,7 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
     if initial is not None:
         y0, ell0 = initial.state, initial.ell
     else:
-        v_start = sp[0] if traced else jnp.asarray(min(abs(speeds_np[0]), 1e-9) * (1 if speeds_np[0] >= 0 else -1))
-        y0, ell0 = _dry_start(case, tab, v_start, num)
+        y0, ell0 = _start(case, tab, sp[0], num)
     if traced:
         obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
         obs = eqx.error_if(obs, ~jnp.all(st.converged), "ehl_jax.stribeck: a steady Newton solve did not converge")

@@ -496,7 +496,7 @@ def _chunk(case, tab, ell, carry, xs, num):
         guess = y + x["w_ex"] * (y - y_prev)
         y1, st = _step_solve(model, x["v"], tr, guess)
         sc, g1, o1 = _point_values(model, y1, x["v"])
-        res = model.block_norms(model.residual(y1, x["v"], tr))
+        res = model.block_norms(model.residual(y1, x["v"], tr), y1)
         ok = st[0] > 0.5
         new = (y1, g1, g, o1, y, failed)
         carry = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, carry)
