@@ -23,19 +23,18 @@ def _states(model, rng):
     return y0, y1
 
 
-CONFIGS = [("upwind2", 2e-3, False), ("upwind2", -2e-3, True), ("upwind2", 0.0, True), ("upwind", -2e-3, False),
-           ("central", 2e-3, False)]
+CONFIGS = [("upwind2", 2e-3, False, "chks"), ("upwind2", -2e-3, True, "chks"), ("upwind2", -2e-3, False, "fb"),
+           ("upwind2", 0.0, True, "chks"), ("upwind", -2e-3, False, "chks"), ("central", 2e-3, False, "chks")]
 
 
-@pytest.mark.parametrize("config", [CONFIGS[0], CONFIGS[1], *[pytest.param(c, marks=pytest.mark.slow)
-                                                                for c in CONFIGS[2:]]])
+@pytest.mark.parametrize("config", [*CONFIGS[:3], *[pytest.param(c, marks=pytest.mark.slow) for c in CONFIGS[3:]]])
 def test_structured_jacobian_and_schur_solve(config):
-    """(The default suite runs upwind2 forward steady and reverse transient; v = 0, upwind, central are slow: one
-    compile each.)"""
+    """(The default suite runs upwind2 forward steady and reverse transient, and the Fischer–Burmeister rows; v = 0,
+    upwind, central are slow: one compile each.)"""
     rng = np.random.default_rng(1)
     ct = CaseTables(table_for(CASE), CASE.replace(name=""))
-    for couette, v, transient in [config]:
-        models = [Model.build(ct, v, ej.Numerics(n_cells=40, couette=couette, linear_solver=s))
+    for couette, v, transient, ncp in [config]:
+        models = [Model.build(ct, v, ej.Numerics(n_cells=40, couette=couette, linear_solver=s, complementarity=ncp))
                   for s in ("elastic", "schur", "dense")]
         model = models[0]
 
@@ -51,7 +50,7 @@ def test_structured_jacobian_and_schur_solve(config):
 
         for y in _states(model, rng):
             J_ad, J, x_ref, xs = check(y, jnp.asarray(rng.standard_normal(y.size)))
-            where = (couette, v, transient)
+            where = (couette, v, transient, ncp)
             assert float(jnp.max(jnp.abs(J - J_ad))) <= 1e-12 * float(jnp.max(jnp.abs(J_ad))), where
             for name, x in zip(("elastic", "schur", "dense"), xs):
                 assert float(jnp.linalg.norm(x - x_ref)) <= 1e-9 * float(jnp.linalg.norm(x_ref)), (name, *where)
@@ -70,3 +69,34 @@ def test_stribeck_schur_equals_dense():
 def test_numerics_rejects_unknown_options():
     with pytest.raises(ValueError, match="linear_solver"):
         ej.Numerics(linear_solver="qr")
+    with pytest.raises(ValueError, match="complementarity"):
+        ej.Numerics(complementarity="min")
+
+
+def test_ncp_functions_vanish_exactly_on_the_smoothed_complementarity_set():
+    """Both NCP functions are zero iff a ≥ 0, b ≥ 0 and a·b = ε² (so "chks" and "fb" define the same discrete
+    solution), positive inside the positive quadrant below that hyperbola and negative where a or b < 0."""
+    from ehl_jax.line_contact.reynolds import chks, fischer_burmeister
+
+    eps = 1e-9
+    rng = np.random.default_rng(3)
+    a = eps * np.exp(rng.uniform(-10, 10, 2000))  # wider ratios: f is below the round-off of max(a, b)
+    on = (a, eps**2 / a)
+    for f in (chks, fischer_burmeister):
+        scale = np.maximum(on[0], on[1])
+        assert np.max(np.abs(np.asarray(f(*on, eps))) / scale) < 1e-14, f.__name__
+        assert np.all(np.asarray(f(0.5 * on[0], 0.5 * on[1], eps)) < 0)  # inside: a·b < ε²
+        assert np.all(np.asarray(f(2.0 * on[0], 2.0 * on[1], eps)) > 0)  # outside: a·b > ε²
+        assert np.all(np.asarray(f(-on[0], on[1], eps)) < 0) and np.all(np.asarray(f(on[0], -on[1], eps)) < 0)
+
+
+def test_chks_and_fischer_burmeister_give_the_same_stribeck_curve():
+    """Same complementarity (p·R = ε²), different Newton paths: the curves agree to the Newton tolerance (measured
+    ≤ 4e-6 relative at 320 cells; the solid load ratio is the most sensitive, where it is small)."""
+    speeds = np.geomspace(1e-6, 1.0, 8)
+    a = ej.stribeck(CASE, speeds, numerics=ej.Numerics(n_cells=96))
+    b = ej.stribeck(CASE, speeds, numerics=ej.Numerics(n_cells=96, complementarity="fb"))
+    for key in ("mu", "min_gap", "central_gap"):
+        np.testing.assert_allclose(np.asarray(getattr(a, key)), np.asarray(getattr(b, key)), rtol=1e-6, err_msg=key)
+    sl_a, sl_b = np.asarray(a.solid_load_ratio), np.asarray(b.solid_load_ratio)
+    assert np.max(np.abs(sl_a - sl_b)) < 1e-7

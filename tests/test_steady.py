@@ -216,3 +216,30 @@ def test_every_preset_converges_from_boundary_to_full_film(preset):
     assert np.all(edge <= 1e-3 * p.max(axis=1))
     sl = np.asarray(r.solid_load_ratio)
     assert sl[0] > 0.99 and sl[-1] < 0.01 * sl[0] + 1e-3  # boundary lubrication → full film
+
+
+def test_coarse_start_only_moves_where_newton_starts():
+    """The march starts from the first speed solved on a quarter of the cells and interpolated
+    (steady._coarse_start): the full-grid solve from there reaches the same root as from the rough-Hertz guess, in
+    fewer iterations (measured at the default 320 cells: 2 against 15; at 160 cells 4 against 8)."""
+    from ehl_jax.friction import observables
+    from ehl_jax.solvers.steady import _coarse_start, solve_state
+
+    num = NUM
+    case = DEFAULT.replace(name="")
+    tab = table_for(case)
+    v = 1e-7
+    y_c, ell = _coarse_start(case, tab, jnp.asarray(v), num)
+    model = Model.build(CaseTables(tab, case), v, num)
+    assert float(ell) == pytest.approx(float(model.grid.ell), rel=1e-14)
+
+    @jax.jit
+    def solve(y):
+        y, st = solve_state(model, v, y)
+        return observables(model, y, v), st
+
+    (o1, s1), (o2, s2) = solve(y_c), solve(model.dry_guess())
+    assert bool(s1.converged) and bool(s2.converged)
+    assert int(s1.iterations) <= 3 < int(s2.iterations)
+    for key in ("mu", "min_gap", "solid_load_ratio", "central_gap"):
+        assert float(o1[key]) == pytest.approx(float(o2[key]), rel=1e-7), key
