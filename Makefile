@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow test-all bench figures clean
+.PHONY: demo test test-slow test-all bench robustness figures clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -36,6 +36,10 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/stribeck.py
 	$(BIN)/python benchmarks/transient.py
 	$(BIN)/python benchmarks/fit.py
+
+# random realistic cases: steady Stribeck curves and transients, failures by regime (about an hour on 2 cores)
+robustness: $(STAMP)
+	$(BIN)/python benchmarks/robustness.py
 
 # the figure of every seed transient preset (Figs. 7-12, 16) into out/ (tens of minutes on 2 cores)
 figures: $(STAMP)

@@ -7,7 +7,7 @@ factors, friction factors, for steady Stribeck curves and transients. float64 th
 
 from . import _config  # noqa: F401
 from .case import Case
-from .errors import ConvergenceError, EhlError, InputFileError, ParameterError
+from .errors import ConvergenceError, EhlError, InputFileError, ParameterError, ValidityWarning
 from .fitting import grad, value_and_grad
 from .line_contact.grid import Numerics
 from .presets import PRESETS
@@ -24,7 +24,7 @@ __all__ = [
     "tables", "CaseTables", "steady", "stribeck", "SteadyState", "StribeckResult",
     "grad", "value_and_grad", "transient", "TransientResult", "TransientState", "time_grid", "refine_grid",
     "Sinus", "MultiRamp", "AccelDecel", "Piecewise", "Constant", "parse_kinematics",
-    "EhlError", "ParameterError", "InputFileError", "ConvergenceError", "__version__",
+    "EhlError", "ParameterError", "InputFileError", "ConvergenceError", "ValidityWarning", "__version__",
 ]
 
 # fitting to rig data and gradient-based design (issue 5)

@@ -37,6 +37,10 @@ class ConvergenceError(EhlError, RuntimeError):
         super().__init__(message)
 
 
+class ValidityWarning(UserWarning):
+    """Valid input for which the model's assumptions are stretched (e.g. a contact of a few asperities)."""
+
+
 def check_positive(name: str, value, unit: str, allow_zero: bool = False) -> None:
     """Raise ParameterError unless value is a finite number > 0 (or >= 0)."""
     try:

@@ -40,7 +40,7 @@ def observables(model, y, v) -> dict:
     tau_c = -c.tau_contact * F["area"] * sgn
     tau = tau_f + tau_c
     w = c.load
-    mu = -sgn * jnp.sum(tau * dx) / w
+    mu = jnp.where(sgn == 0, 0.0, -sgn * jnp.sum(tau * dx) / w)  # v = 0: +0, not −0
     mu_c = c.tau_contact * jnp.sum(F["area"] * dx) / w
     a = jnp.sqrt(4.0 * c.load * c.radius / (jnp.pi * c.e_star))
     width = jnp.sum(F["area"] * dx)

@@ -65,8 +65,10 @@ def _lu_solve_t(lu, iperm, b):
     x = jax.lax.linalg.triangular_solve(lu, x, left_side=True, lower=True, unit_diagonal=True, transpose_a=True)
     return x[iperm, 0]
 
-#: relative round-off allowance of the gap rows in the convergence test (:meth:`Model.test_weights`)
+#: relative round-off allowance of the gap rows in the convergence test (:meth:`Model.test_weights`): of the local
+#: gap, and of the elastic displacement scale 4w/(π²E*)
 GAP_ROUNDOFF = 1e-4
+DISPLACEMENT_ROUNDOFF = 1e-3
 
 
 class Transient(eqx.Module):
@@ -341,13 +343,18 @@ class Model(eqx.Module):
 
     def test_weights(self, y):
         """Factors of |residual| in the convergence test (the Newton iterates do not depend on them): 1, except for
-        the gap rows, h/(h + GAP_ROUNDOFF·ū). The gap row (ū − ū_elastic)/h has a round-off floor of ~1e-16 ū/h: where
-        the gap is 10⁶ h_rms (the far field of a smooth, stiff contact, h_rms = 1 nm) that is the tolerance itself,
-        and Newton would hunt for lucky round-off (20–40 iterations per speed); the weight demands a relative gap
-        accuracy of tol·GAP_ROUNDOFF (1e-13) there instead, and changes nothing where ū ≲ 100 h_rms (< 1 %)."""
-        h = self.ct.case.h_rms
+        the gap rows, h/(h + GAP_ROUNDOFF·ū + DISPLACEMENT_ROUNDOFF·D) with D = 4w/(π²E*) = (2ℓ/(πE*))·p_ref, the
+        scale of the elastic displacement. The gap row (ū − ū_elastic)/h has a round-off floor of ~1e-16 of the
+        terms it subtracts: of ū itself where the gap is 10⁶ h_rms (the far field of a smooth, stiff contact), and of
+        the displacement (≈ 1e-13 D after the log-kernel sums) where the surfaces touch. Where either floor reaches
+        the tolerance (h_rms of 1 nm under a 10 µm displacement), Newton would hunt for lucky round-off; the weights
+        demand a gap accuracy of tol·(GAP_ROUNDOFF·ū + DISPLACEMENT_ROUNDOFF·D) (1e-13 ū, 1e-12 D) there instead,
+        and change the test by < 2 % wherever ū ≲ 100 h_rms and D ≲ 10 h_rms."""
+        c = self.ct.case
+        h = c.h_rms
+        D = 4.0 * c.load / (jnp.pi**2 * c.e_star)
         gap = self.ct.gap_of(y[: self.n])
-        return jnp.concatenate([h / (h + GAP_ROUNDOFF * gap), jnp.ones(self.n + 1)])
+        return jnp.concatenate([h / (h + GAP_ROUNDOFF * gap + DISPLACEMENT_ROUNDOFF * D), jnp.ones(self.n + 1)])
 
     def block_norms(self, r, y=None):
         """Max-norm of each residual block: gap, Reynolds, load (weighted as in the convergence test if y is
@@ -377,6 +384,26 @@ class Model(eqx.Module):
         lp = jnp.where(inside, lp_in, jnp.minimum(lp_out, lp_in))
         lu = g_c / c.h_rms
         return jnp.concatenate([lp, jnp.zeros(self.n), lu[None]])
+
+    def film_guess(self, h_c):
+        """Full-film start with central film h_c (m): ū = h_c + the Hertz gap outside the Hertz zone (the
+        undeformed x²/(2R) far out), and the load carried by the fluid as an elliptical pressure of half-width
+        b = max(a, ½(2R h_c)^½) (the Hertz zone of a soft contact, the pressure zone of a rigid one)."""
+        ct, c = self.ct, self.ct.case
+        a = jnp.sqrt(4.0 * c.load * c.radius / (jnp.pi * c.e_star))
+        b = jnp.maximum(a, 0.5 * jnp.sqrt(2.0 * c.radius * h_c))
+        x = self.grid.x
+        X = jnp.abs(x) / a
+        Xo = jnp.maximum(X, 1.0)
+        root = jnp.sqrt(jnp.maximum(Xo**2 - 1, 1e-30))
+        gap = h_c + (a**2 / (2 * c.radius)) * (Xo * root - jnp.log(Xo + root))
+        lp = ct.tab.log_pi_of_s_fn(gap / c.h_rms)
+        Xb = x / b
+        p = (2.0 * c.load / (jnp.pi * b)) * jnp.sqrt(jnp.clip(1.0 - Xb**2, 0.0, 1.0))
+        # the discrete load of the ellipse, exactly w (coarse cells under a narrow zone): rescale
+        p = p * c.load / jnp.maximum(jnp.sum(p * self.grid.dx), 1e-300)
+        p_f = jnp.maximum(p - ct.p_cont_of(lp), 0.0)
+        return jnp.concatenate([lp, p_f / self.p_ref, (h_c / c.h_rms)[None]])
 
     def remap(self, y_old, old: "Model"):
         """Map a state from another grid (continuation in speed): ln π and p_fluid interpolated in x; beyond the

@@ -130,8 +130,16 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
                 t = 0.5 * t
                 return (t, *trial(t), k + 1)
 
-            t, rt, dbar, nbar, k = jax.lax.while_loop(ls_cond, ls_body, (t0, *trial(t0), 0))
+            first = trial(t0)
+            t, rt, dbar, nbar, k = jax.lax.while_loop(ls_cond, ls_body, (t0, *first, 0))
             accept = jnp.isfinite(nbar) & (nbar <= (1.0 - 0.25 * t) * ndy)
+            # near the tolerance the monotonicity test can fail on round-off of the corrections (ln π of a
+            # far-field gap of 10⁵ h_rms is ≈ −10⁵): there the first trial is taken if it halves the residual
+            r0 = rnorm(y, r)
+            take0 = (~accept) & (r0 <= 1e3 * tol) & jnp.all(jnp.isfinite(first[0])) & (
+                rnorm(y + t0 * dy, first[0]) <= 0.5 * r0)
+            t, rt, dbar, nbar = (jnp.where(take0, a, b) for a, b in zip((t0, *first), (t, rt, dbar, nbar)))
+            accept = accept | take0
             # fallback: the smallest trial still lowers the residual norm (Armijo on ‖F‖)
             accept = accept | (jnp.all(jnp.isfinite(rt)) & (jnp.linalg.norm(rt) < (1.0 - 1e-4 * t) * jnp.linalg.norm(r)))
             # a converged-to-round-off correction may not shrink any further: accept it if the residual is small

@@ -11,6 +11,7 @@ retries possible) a failed solve raises at run time through ``equinox.error_if``
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from functools import partial
 
@@ -164,6 +165,85 @@ def _start(case, tab, v, num: Numerics):
     return _dry_start(case, tab, jnp.sign(v) * jnp.minimum(jnp.abs(v), 1e-9), num)
 
 
+#: the film estimate (:func:`film_estimate`) at which the descent from full film starts, in units of h_rms
+LAMBDA_TOP = 5.0
+#: speeds of a descent from full film (one compiled march serves every descent)
+DESCENT_SPEEDS = 32
+
+
+def film_estimate(case, speed):
+    """Central film estimate at sliding speed |v| (m; traceable): h_rms + max(soft EHL 1.4 R U^0.6 W^−0.2 at the
+    mean speed (spec §11), rigid Martin 2.45 η|v|R/w). The start of a full-film solve, not a result."""
+    R, w, eta, E = case.radius, case.load, case.viscosity, case.e_star
+    v = jnp.abs(speed)
+    soft = 1.4 * R * (eta * v / (E * R)) ** 0.6 * (w / (E * R)) ** -0.2
+    return case.h_rms + jnp.maximum(soft, 2.45 * eta * v * R / w)
+
+
+def full_film_speed(case, lam: float = LAMBDA_TOP) -> float:
+    """The sliding speed (m/s, > 0) at which :func:`film_estimate` reaches h_rms·(1 + lam): above it the contact
+    runs in full film (the inverse of both film formulas, the smaller speed)."""
+    R, w, eta, E = (float(jax.lax.stop_gradient(x)) for x in (case.radius, case.load, case.viscosity, case.e_star))
+    h = lam * float(jax.lax.stop_gradient(case.h_rms))
+    soft = (h / (1.4 * R * (w / (E * R)) ** -0.2)) ** (1 / 0.6) * E * R / eta
+    rigid = h * w / (2.45 * eta * R)
+    return min(soft, rigid)
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _film_start(case, tab, v, num: Numerics):
+    """(state, ℓ): the full-film guess (:meth:`Model.film_guess`) at speed v on the grid of v."""
+    model = Model.build(CaseTables(tab, case), v, num)
+    return model.film_guess(film_estimate(case, v)), jnp.asarray(model.grid.ell, dtype=jnp.float64)
+
+
+def difficulty(case, speed, first: bool = False) -> tuple[str, str]:
+    """(regime, explanation) of a steady state that would not converge: the regime from the film estimate
+    Λ = film_estimate/h_rms − 1 ("dry start" for the first speed of a march or v = 0, "boundary" Λ < 1, "mixed"
+    Λ < 3, "full film"), and what makes the case hard with what the user can do."""
+    h, w, R = (float(jax.lax.stop_gradient(getattr(case, k))) for k in ("h_rms", "load", "radius"))
+    e_star = float(jax.lax.stop_gradient(case.e_star))
+    a = math.sqrt(4.0 * w * R / (math.pi * e_star))
+    D = 4.0 * w / (math.pi**2 * e_star)
+    lam = float(film_estimate(jax.lax.stop_gradient(case), speed)) / h - 1.0
+    regime = "dry start" if (first or speed == 0) else ("boundary" if lam < 1 else ("mixed" if lam < 3 else
+                                                                                      "full film"))
+    why = []
+    if h < 1e-3 * D:
+        why.append(f"h_rms/D = {h / D:.1e} with D = 4w/(pi^2 E*) = {D:.3g} m the elastic displacement (h_rms/a = "
+                   f"{h / a:.1e}): the contact law is very stiff, the asperities close completely under the load")
+    if h > a:
+        why.append(f"h_rms = {h:.3g} m exceeds the Hertz half-width a = {a:.3g} m: the contact is a few asperities "
+                   "and the mean-field roughness model does not apply")
+    if lam > 1e4:
+        why.append(f"the film is {lam:.1e} h_rms thick: smooth full film, the roughness plays no role")
+    why.append("Try a finer grid (numerics=ej.Numerics(n_cells=2*n)), more speeds around this one, or a start from a "
+               "converged state at a nearby speed (initial=...)")
+    return regime, ". ".join(why) + "."
+
+
+def _warn_validity(case) -> None:
+    """A :class:`~ehl_jax.errors.ValidityWarning` where the mean-field model is stretched: roughness taller than the
+    Hertz half-width (a contact of a few asperities)."""
+    h, a = float(case.h_rms), float(case.hertz_half_width)
+    if h > a:
+        import warnings
+
+        from ..errors import ValidityWarning
+
+        warnings.warn(f"h_rms = {h:.3g} m exceeds the Hertz half-width a = {a:.3g} m: the contact holds a few "
+                      "asperities, while the model averages over many (results are a mean-field estimate)",
+                      ValidityWarning, stacklevel=3)
+
+
+def _descent(case, tab, num, v_to):
+    """The steady state at v_to (≠ 0) reached from full film (:func:`_descent_through`); (obs, y, ℓ, status,
+    residuals) or None."""
+    for _, fixed in _descent_through(case, tab, num, np.full(1, float(v_to)), [0]):
+        return fixed
+    return None
+
+
 def _anonymous(case):
     """The case without its (static) name, so differently named cases share one compiled solver."""
     return case if case.name == "" else dataclasses.replace(case, name="")
@@ -281,6 +361,104 @@ def _pseudo_transient(case, tab, v, y_from, ell_from, num: Numerics):
     return obs, y, model.grid.ell, st, res
 
 
+#: load homotopy of the top state: loads geometric from LOAD_HOMOTOPY_FACTOR·w to w in LOAD_HOMOTOPY_STEPS steps
+LOAD_HOMOTOPY_FACTOR, LOAD_HOMOTOPY_STEPS = 1e-3, 32
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _load_march(case, tab, v, loads, num: Numerics):
+    """The steady state at speed v (m/s) reached by continuation in the load over ``loads`` (N/m, increasing to
+    case.load), from the full-film guess at the first (lightest) load: there the elastic displacement
+    D = 4w/(π²E*) is small against the film, so the guess is close; each heavier load starts from the last state
+    on its own grid (the same in x/ℓ). Returns (y, ℓ, converged at every load, the status per load). Not differentiated (a
+    start)."""
+    ops = unit_elastic_operators(num) if num.linear_solver == "elastic" else None
+    M = unit_influence_matrix(num) if ops is None else None
+    c0 = dataclasses.replace(case, load=loads[0])
+    m0 = Model.build(CaseTables(tab, c0), v, num, M=M, ops=ops)
+    y0 = m0.film_guess(film_estimate(c0, v))
+
+    def step(carry, w):
+        y, ell, w_prev, ok_all = carry
+        ct = CaseTables(tab, dataclasses.replace(case, load=w))
+        model = Model.build(ct, v, num, M=M, ops=ops)
+        # the last state as it is, i.e. mapped in x/ℓ (the pressure zone scales with ℓ as the load grows)
+        y1, st = solve_state(model, v, y, max_iter=jnp.where(ok_all, num.max_iter, 0))
+        ok = st.converged & ok_all
+        return (jnp.where(ok, y1, y), jnp.where(ok, model.grid.ell, ell), w, ok), st
+
+    init = (y0, jnp.asarray(m0.grid.ell, dtype=jnp.float64), loads[0], jnp.asarray(True))
+    (y, ell, _, ok), st = jax.lax.scan(step, init, loads)
+    return y, ell, ok, st
+
+
+def _descent_through(case, tab, num, speeds, index):
+    """Steady states at ``speeds`` (m/s, one sign, in descending |v|) marched down from full film: from the film
+    guess at the top speed max(full_film_speed, |speeds[0]|) (×10, ×100 if that solve fails), through geometric
+    speeds (4 per decade) down to the first of ``speeds``, then through them (:func:`_robust_march`). Where the
+    contact law is stiff (smooth surfaces, hard solids) the film thins and the asperities take the load gradually
+    this way, whereas the march up from the dry state meets the whole hydrodynamic pressure of the inlet wedge at
+    once. Yields (index[i], (obs, y, ℓ, status, residuals)) for each speed solved before the first failure."""
+    speeds = np.asarray(speeds, dtype=float)
+    sgn = np.sign(speeds[0])
+    top = abs(speeds[0])
+    for boost in (1.0, 10.0, 100.0):
+        v_top = max(full_film_speed(case) * boost, top)
+        lead = np.zeros(0)
+        if v_top > top:
+            lead = np.geomspace(v_top, top, max(2, int(np.ceil(4 * np.log10(v_top / top))) + 1))[:-1]
+        path = np.concatenate([sgn * lead, speeds])
+        start = _film_start(case, tab, jnp.asarray(path[0]), num)
+        solved = _robust_march(case, tab, num, path, *start)
+        first = next(solved, None)
+        if first is not None:  # the top speed converged
+            break
+        # a heavily loaded soft contact (D = 4w/(π²E*) ≫ film): reach the top state from a lighter load
+        loads = float(case.load) * np.geomspace(LOAD_HOMOTOPY_FACTOR, 1.0, LOAD_HOMOTOPY_STEPS)
+        y, ell, ok, _ = _load_march(case, tab, jnp.asarray(path[0]), jnp.asarray(loads), num)
+        if bool(ok):
+            solved = _robust_march(case, tab, num, path, y, ell)
+            first = next(solved, None)
+            if first is not None:
+                break
+    else:
+        return
+    by_path = dict([first, *solved])
+    for i, j in enumerate(index):
+        m = lead.size + i
+        if m not in by_path:
+            return
+        yield j, by_path[m]
+
+
+def _robust_march(case, tab, num, path, y0, ell0):
+    """:func:`_march` over ``path`` from (y0, ℓ0); where a speed fails, :func:`_retry` from the speed before it
+    (pseudo-transient continuation, then sub-steps) and the march goes on from the repaired state. Yields
+    (path index, (obs, y, ℓ, status, residuals)) in order until a speed cannot be repaired."""
+    n = len(path)
+    i, y, ell = 0, y0, ell0
+    while i < n:
+        rest = np.concatenate([path[i:], np.repeat(path[-1:], i)])  # the full length: one compiled march
+        out = _march_padded(case, tab, jnp.asarray(rest), y, ell, num)
+        conv = np.asarray(out[3].converged)[: n - i]
+        n_ok = int(np.argmin(conv)) if not conv.all() else n - i
+        for m in range(n_ok):
+            yield i + m, jax.tree_util.tree_map(lambda a, m=m: a[m], out)
+        if n_ok == n - i:
+            return
+        if i + n_ok == 0:
+            return
+        last = jax.tree_util.tree_map(lambda a, m=n_ok - 1: a[m], out) if n_ok else prev
+        i += n_ok
+        fixed = _retry(case, tab, num, float(path[i - 1]), last[1], last[2], float(path[i]))
+        if fixed is None:
+            return
+        yield i, fixed
+        prev = fixed
+        y, ell = fixed[1], fixed[2]
+        i += 1
+
+
 def _retry(case, tab, num, v_from, y_from, ell_from, v_to, levels=(4, 16)):
     """Re-solve v_to from a converged state at v_from by pseudo-transient continuation, then by geometric
     sub-steps in speed; None if everything fails."""
@@ -288,7 +466,9 @@ def _retry(case, tab, num, v_from, y_from, ell_from, v_to, levels=(4, 16)):
     if bool(fixed[3].converged):
         return fixed
     for n in levels:
-        if v_from == 0 or np.sign(v_from) != np.sign(v_to):
+        if v_from == 0:  # from rest: geometric from 1e-4 v_to (a jump from v = 0 is a jump of the whole film)
+            sub = np.geomspace(1e-4 * v_to, v_to, n)
+        elif np.sign(v_from) != np.sign(v_to):
             sub = np.linspace(v_from, v_to, n + 1)[1:]
         else:
             sub = np.geomspace(v_from, v_to, n + 1)[1:]
@@ -310,6 +490,8 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
     case = _anonymous(case)
     traced = _is_traced(case, speeds)
     speeds_np = None if traced else _check_speeds(speeds)
+    if not traced:
+        _warn_validity(case)
     sp = jnp.atleast_1d(jnp.asarray(speeds, dtype=jnp.float64))
     if initial is not None:
         y0, ell0 = initial.state, initial.ell
@@ -348,8 +530,18 @@ def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
         ys[k], ells[k], res[k] = y, e, r
         it[k], cv[k], rn[k] = s.iterations, s.converged, s.residual
 
+    descended: set[int] = set()
     while not cv.all():
         k = int(np.flatnonzero(~cv)[0])
+        if speeds[k] != 0 and k not in descended:
+            # every failed speed from k on, of v_k's sign, marched down from full film in one go
+            descended.add(k)
+            tail = [j for j in range(k, speeds.size) if not cv[j] and speeds[j] * speeds[k] > 0]
+            tail.sort(key=lambda j: -abs(speeds[j]))
+            for j, fixed in _descent_through(case, tab, num, speeds[tail], tail):
+                store(j, *fixed)
+            if cv[k]:
+                continue
         prev = [j for j in range(k) if cv[j]]
         if prev:
             j = prev[-1]
@@ -358,12 +550,13 @@ def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
             v_from, (y_from, ell_from) = 0.0, (y0, ell0)
         fixed = _retry(case, tab, num, v_from, jnp.asarray(y_from), jnp.asarray(ell_from), speeds[k])
         if fixed is None:
+            regime, why = difficulty(case, speeds[k], first=not prev)
             raise ConvergenceError(
-                f"steady solve did not converge at speed v = {speeds[k]:.6g} m/s: "
+                f"steady solve did not converge at speed v = {speeds[k]:.6g} m/s ({regime}): "
                 f"max scaled residuals gap {res[k][0]:.3g}, Reynolds {res[k][1]:.3g}, load {res[k][2]:.3g} "
-                f"after {it[k]} Newton iterations, also with pseudo-transient continuation and sub-stepping "
-                f"from v = {v_from:.6g} m/s",
-                speed=float(speeds[k]), residuals=res[k].tolist(),
+                f"after {it[k]} Newton iterations, also with the march down from full film, pseudo-transient "
+                f"continuation and sub-stepping from v = {v_from:.6g} m/s. {why}",
+                speed=float(speeds[k]), residuals=res[k].tolist(), regime=regime,
             )
         store(k, *fixed)
         rest = speeds[k + 1:]
@@ -381,14 +574,31 @@ def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
 
 
 def steady(case, speed, numerics: Numerics | None = None, tables=None, initial: SteadyState | None = None):
-    """One steady state at sliding speed ``speed`` (m/s). Reached by continuation from the dry state through a
-    few intermediate speeds (or from ``initial``); returns a :class:`SteadyState`."""
+    """One steady state at sliding speed ``speed`` (m/s, either sign, or 0: the dry rough contact at rest);
+    returns a :class:`SteadyState`.
+
+    Without ``initial``: above the full-film speed (:func:`full_film_speed`) solved directly from the full-film
+    guess; below it marched down from there (:func:`_descent`); at v = 0 the dry state. Where that fails, the
+    continuation up from the dry state (:func:`stribeck` through a few speeds, with its repairs). With
+    ``initial``: one Newton solve from that state."""
     num = numerics or Numerics()
     if initial is None and not _is_traced(case, speed):
         v = float(speed)
-        lo = min(abs(v), 1e-7)
-        path = np.geomspace(lo, abs(v), max(2, int(np.ceil(np.log10(abs(v) / lo))) + 1)) * (1 if v >= 0 else -1)
+        if not np.isfinite(v):
+            raise ParameterError("speed", speed, "m/s", "finite")
         if v == 0:
-            path = np.array([0.0])
-        return stribeck(case, path, num, tables)[-1]
+            return stribeck(case, np.zeros(1), num, tables)[0]
+        _warn_validity(case)
+        tab = tables if tables is not None else table_for(case)
+        from .transient import single_thread_blas
+
+        with single_thread_blas():
+            fixed = _descent(_anonymous(case), tab, num, v)
+        if fixed is not None:
+            obs, y, ell, st, res = fixed
+            return SteadyState(speed=v, iterations=st.iterations, residuals=res, state=y, ell=ell, numerics=num,
+                               **{k: obs[k] for k in (*SCALARS, *FIELDS)})
+        lo = min(abs(v), 1e-7)
+        path = np.geomspace(lo, abs(v), max(2, int(np.ceil(np.log10(abs(v) / lo))) + 1)) * (1 if v > 0 else -1)
+        return stribeck(case, path, num, tab)[-1]
     return stribeck(case, jnp.atleast_1d(speed), num, tables, initial)[0]

@@ -25,7 +25,7 @@ step-halving studies, :func:`refine_grid`).
 
 Failures: a step whose Newton solve fails is re-solved from the last converged state with adaptive implicit-Euler
 sub-steps (a quarter of the step first; a failed sub-step is divided by 4 and the march goes on from the last
-converged one; down to 1/65536 of the step), after which the planned steps grow back geometrically; the sub-steps
+converged one; down to 1/4^12 of the step), after which the planned steps grow back geometrically; the sub-steps
 become nodes of the returned time grid, so re-running on ``result.time_grid`` needs no repair. If the smallest
 sub-step fails too, :class:`~ehl_jax.ConvergenceError` names the time, the speed and the residuals. Output is
 never NaN. (A percolated contact — the IFAS presets of seed Figs. 10–12 — is invaded by the squeezed-in fluid
@@ -81,7 +81,7 @@ from ..line_contact.elasticity import influence_matrix, unit_elastic_operators
 from ..line_contact.grid import Numerics, length_scale, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
-from .steady import SteadyState, _anonymous, solve_state
+from .steady import SteadyState, _anonymous, _warn_validity, solve_state
 
 __all__ = [
     "METHODS",
@@ -102,8 +102,9 @@ CHUNK = 32
 #: sub-step levels of the repair of a failed step
 SUBSTEPS = (4,)  # first sub-step count of the repair of a failed step (then adaptive, see _Runner.repair)
 REPAIR_SHRINK = 4.0  # a failed sub-step is divided by this
-REPAIR_MAX_REDUCTION = 4.0**8  # smallest repair sub-step: the failed step / 65536
-REPAIR_MAX_STEPS = 20_000  # sub-steps of one repair at most
+REPAIR_MAX_REDUCTION = 4.0**12  # smallest repair sub-step: the failed step / 4^12 (film fronts invading a closed
+# contact of a smooth soft cylinder need sub-steps of ~0.1 µs within steps of ms)
+REPAIR_MAX_STEPS = 50_000  # sub-steps of one repair at most
 #: time-grid constants (all steps are multiplied by dt_scale)
 C_SPEED = 0.2  # largest relative speed change per step, |Δv| ≤ C_SPEED (|v| + v_ref)
 C_GRADE = 0.25  # after a breakpoint: dt ≤ dt0 + C_GRADE (t − t_bp)
@@ -495,6 +496,9 @@ def _chunk(case, tab, ell, carry, xs, num):
         tr = Transient(gap_prev=x["c1"] * g + x["c2"] * g_prev, out_prev=o, dt=x["dt_eff"], theta=x["theta"])
         guess = y + x["w_ex"] * (y - y_prev)
         y1, st = _step_solve(model, x["v"], tr, guess)
+        # an extrapolated guess can overshoot a moving front (a film invading a closed contact): then the last state
+        y1, st = jax.lax.cond((st[0] > 0.5) | (x["w_ex"] == 0.0), lambda: (y1, st),
+                              lambda: _step_solve(model, x["v"], tr, y))
         sc, g1, o1 = _point_values(model, y1, x["v"])
         res = model.block_norms(model.residual(y1, x["v"], tr), y1)
         ok = st[0] > 0.5
@@ -982,6 +986,8 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     case = _anonymous(case)
     th = METHODS[method] if theta is None else float(theta)
     differentiating = _has_tracers(case) or _has_tracers(kin)
+    if not differentiating:
+        _warn_validity(case)
 
     vmax = _speed_range(kin, t_end)
     chained = initial.final if isinstance(initial, TransientResult) else initial
@@ -990,7 +996,7 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     elif isinstance(chained, TransientState):
         ell = float(chained.ell)  # a chained run keeps the grid of the run before it (mass conservation)
     else:
-        ell = _c(length_scale(case, vmax))
+        ell = max(_c(length_scale(case, vmax)), _film_length_scale(case, chained))
     ell_j = _f64(ell)
 
     # initial state on the fixed grid
@@ -1052,6 +1058,19 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     result.case = case if name == "" else dataclasses.replace(case, name=name)
     result.wall_time = _time.perf_counter() - wall0
     return result
+
+
+def _film_length_scale(case, initial) -> float:
+    """ℓ (m) that the film of the initial state needs: a steady state's own grid scale (the pressure zone of its
+    film, (a² + 2R h_hd(v))^½), or (a² + 2R h0)^½ for an undeformed film h0; 0 for the dry start. The spatial grid
+    is the larger of this and the kinematics' ℓ, so a film carried into a slower run (a squeeze after sliding)
+    keeps the cells its pressure extends over."""
+    if isinstance(initial, SteadyState):
+        return _c(initial.ell)
+    if isinstance(initial, (int, float)) and not isinstance(initial, bool) and math.isfinite(initial) and initial > 0:
+        a2 = 4.0 * _c(case.load) * _c(case.radius) / (math.pi * _c(case.e_star))
+        return math.sqrt(a2 + 2.0 * _c(case.radius) * float(initial))
+    return 0.0
 
 
 def _initial_state(case, tab, ell, num, initial, kin):

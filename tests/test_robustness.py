@@ -1,0 +1,170 @@
+"""Robustness (issue 13): a user's own contact converges — smooth surfaces, stiff contacts, v = 0, either sign of
+the speed, a rigid squeeze after sliding — and a property-based sample of random realistic cases.
+
+Each check compares with something independent: the roughness-independence of a full film (Λ ≫ 1), the Hertz
+solution at rest, mirror symmetry in the sign of v, the rigid squeeze-film closed form, load balance and p_fluid ≥ 0.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, Phase, assume, given, settings
+from hypothesis import strategies as st
+
+import ehl_jax as ej
+from ehl_jax.line_contact.grid import make_grid
+from ehl_jax.reference import hertz
+from ehl_jax.solvers.steady import difficulty, full_film_speed
+
+DEFAULT = ej.Case.preset("default")
+GLASS = DEFAULT.replace(h_rms=1e-9, name="glass-1nm")
+
+
+# -- the named cases ----------------------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def glass_curve():
+    """The seed's soft cylinder on 1 nm glass, the speeds of a lab Stribeck curve with v = 0 in front."""
+    return ej.stribeck(GLASS, np.concatenate([[0.0], np.geomspace(1e-6, 10.0, 15)]))
+
+
+def test_smooth_soft_cylinder_converges_at_1_and_0p01_m_per_s():
+    """1 nm roughness: a full film (ū/h_rms ≈ 10³–10⁴) hardly depends on the roughness, so h_min and μ equal those
+    of a 30 nm surface (which the continuation from the dry state always reached) up to the 30 nm surface's own
+    flow-factor correction, φ_p − 1 ≈ −1.9 (h_rms/ū)²: 0.15 % in the film at 0.01 m/s (ū/h_rms ≈ 28), 4e-6 at
+    1 m/s."""
+    for v, rel in ((1.0, 1e-4), (0.01, 3e-3)):
+        s = ej.steady(GLASS, v)
+        ref = ej.stribeck(DEFAULT.replace(h_rms=30e-9), np.geomspace(1e-3, v, 8) if v > 1e-3 else [v])[-1]
+        assert float(s.min_gap) == pytest.approx(float(ref.min_gap), rel=rel), v
+        assert float(s.mu) == pytest.approx(float(ref.mu), rel=rel), v
+        assert float(s.solid_load_ratio) < 1e-6
+    assert float(ej.steady(GLASS, 1.0).min_gap) == pytest.approx(15.92e-6, rel=2e-3)  # the issue's 30 nm value
+
+
+def test_steady_at_rest_is_the_dry_hertz_contact():
+    """v = 0: all load on the asperities, no friction force from the fluid, Hertz pressure (smooth 20 nm)."""
+    case = DEFAULT.replace(h_rms=20e-9)
+    s = ej.steady(case, 0.0)
+    assert float(s.solid_load_ratio) == pytest.approx(1.0, abs=1e-5)  # the NCP smoothing p·R = ε² leaves ~1e-7
+    assert np.all(np.asarray(s.p_fluid) <= 1e-6 * case.hertz_pressure)
+    p = np.asarray(s.p_cont)
+    assert p.max() == pytest.approx(hertz.hertz_peak_pressure(case.radius, case.load, case.e_star), rel=0.02)
+    assert float(s.mu) == 0.0 and math.copysign(1.0, float(s.mu)) == 1.0  # no "-0"
+    assert float(s.mu_contact) == 0.0
+
+
+@pytest.mark.slow
+def test_glass_curve_from_rest_to_full_film(glass_curve):
+    r = glass_curve
+    assert float(r.solid_load_ratio[0]) == pytest.approx(1.0, abs=1e-5)  # v = 0: dry
+    assert float(r.solid_load_ratio[-1]) < 1e-6  # 10 m/s: full film
+    for name in ("mu", "min_gap", "solid_load_ratio", "gap", "p_fluid", "p_cont"):
+        assert np.all(np.isfinite(np.asarray(getattr(r, name)))), name
+    _check_balance(GLASS, r, ej.Numerics())
+    # full film: the film grows with speed, with an exponent between the soft (isoviscous-elastic, 0.6) and the
+    # rigid (Martin, 1) limits; between 1 and 10 m/s the film (16–106 µm) approaches the rigid one
+    hm = np.asarray(r.min_gap)
+    assert 0.6 < math.log(hm[-1] / hm[-3]) / math.log(r.speed[-1] / r.speed[-3]) <= 1.0
+
+
+def test_either_sign_of_the_speed_is_a_mirror_image():
+    """The line contact is symmetric: v → −v mirrors the fields in x and keeps μ, h_min and the loads."""
+    case = DEFAULT.replace(h_rms=0.3e-6)
+    for v in (0.02, 2e-4):
+        a, b = ej.steady(case, v), ej.steady(case, -v)
+        for k in ("mu", "min_gap", "solid_load_ratio", "central_gap"):
+            assert float(getattr(b, k)) == pytest.approx(float(getattr(a, k)), rel=1e-6), (v, k)
+        np.testing.assert_allclose(np.asarray(b.gap), np.asarray(a.gap)[::-1], rtol=1e-6)
+
+
+def test_full_film_speed_inverts_the_film_estimate():
+    from ehl_jax.solvers.steady import LAMBDA_TOP, film_estimate
+
+    for case in (DEFAULT, GLASS, DEFAULT.replace(youngs_modulus=210e9, poisson_ratio=0.3, h_rms=3e-9)):
+        v = full_film_speed(case)
+        assert float(film_estimate(case, v)) == pytest.approx((1 + LAMBDA_TOP) * case.h_rms, rel=1e-9)
+
+
+def test_difficulty_names_the_regime_and_the_stiff_contact_law():
+    regime, why = difficulty(GLASS, 1e-5)
+    assert regime == "mixed" or regime in ("boundary", "full film")
+    assert "h_rms/D" in why and "very stiff" in why and "n_cells" in why
+    assert difficulty(GLASS, 0.0)[0] == "dry start"
+    assert difficulty(DEFAULT, 10.0)[0] == "full film"
+    assert difficulty(DEFAULT, 1e-7)[0] == "boundary"
+    few = DEFAULT.replace(load=0.01, h_rms=5e-6)
+    assert "few asperities" in difficulty(few, 1e-3)[1]
+
+
+def test_a_contact_of_a_few_asperities_converges_with_a_warning():
+    few = DEFAULT.replace(load=0.01, h_rms=5e-6)
+    with pytest.warns(ej.ValidityWarning, match="few"):
+        r = ej.stribeck(few, [1e-4, 1e-2, 1.0])
+    assert np.all(np.isfinite(np.asarray(r.mu)))
+
+
+def test_speeds_above_100_m_per_s_converge():
+    s = ej.steady(DEFAULT, 300.0)
+    assert float(s.solid_load_ratio) < 1e-9 and np.isfinite(float(s.mu)) and float(s.min_gap) > 0
+
+
+def test_rigid_squeeze_after_sliding_follows_the_closed_form():
+    """A nearly rigid smooth cylinder slides at 2 m/s, then stops: under constant load the film h0(t) obeys
+    d(h0^−½)/dt = w/(6√2 π η R^{3/2}) (ehl_jax.reference.squeeze). The transient's grid must carry the sliding
+    film's pressure zone (√(2Rh) ≈ 0.4 mm, not the Hertz half-width 0.4 µm)."""
+    from ehl_jax.reference.squeeze import squeeze_time_constant_cylinder
+
+    c = ej.Case(radius=5e-3, load=80.0, viscosity=0.05, youngs_modulus=3e12, poisson_ratio=0.3, h_rms=1e-9)
+    s = ej.steady(c, 2.0)
+    assert float(s.central_gap) == pytest.approx(15.2e-6, rel=0.01)
+    r = ej.transient(c, ej.Constant(0.0), 1e-3, initial=s, progress=False, error_check=False)
+    assert r.ell >= 0.5 * math.sqrt(2 * c.radius * float(s.central_gap))
+    h = np.asarray(r.central_gap)
+    assert h[-1] < 0.5 * h[0]  # the film thins substantially
+    slope = np.polyfit(r.t[5:], h[5:] ** -0.5, 1)[0]
+    tau = squeeze_time_constant_cylinder(c.load, c.radius, c.viscosity)
+    assert slope * tau == pytest.approx(1.0, rel=0.03)
+
+
+# -- a property-based sample ----------------------------------------------------------------------------------------
+COARSE = ej.Numerics(n_cells=96)
+SHAPES = [dict(hurst=0.8, q0=1e4, qr=3e5, q1=3e9), dict(hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7)]
+SPEEDS = np.concatenate([[0.0], np.geomspace(1e-6, 10.0, 15)])
+
+
+def _check_balance(case, r, num):
+    for i in range(len(r.speed)):
+        dx = np.asarray(make_grid(float(r.ell[i]), num).dx)
+        p = np.asarray(r.p_cont[i]) + np.asarray(r.p_fluid[i])
+        assert float(np.sum(p * dx)) == pytest.approx(float(case.load), rel=1e-6), r.speed[i]
+        p_ref = 2 * float(case.load) / (math.pi * float(r.ell[i]))
+        assert float(np.min(np.asarray(r.p_fluid[i]))) >= -1e-6 * p_ref, r.speed[i]
+
+
+# no shrinking: each example is a Stribeck curve (seconds), and a failing example is reported as drawn
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
+          phases=(Phase.explicit, Phase.reuse, Phase.generate))
+@given(
+    radius=st.floats(1e-3, 50e-3), load=st.floats(10.0, 3000.0), hard=st.booleans(),
+    log_e=st.floats(0.0, 2.0), eta=st.floats(1e-3, 1.0), log_h=st.floats(math.log10(3e-9), math.log10(5e-6)),
+    shape=st.sampled_from([0, 1]),
+)
+def test_random_realistic_cases_converge(radius, load, hard, log_e, eta, log_h, shape):
+    E = (1e9 * 210.0 ** (log_e / 2.0)) if hard else 1e6 * 10.0**log_e
+    case = ej.Case(radius=radius, load=load, youngs_modulus=E, poisson_ratio=0.3 if hard else 0.5, viscosity=eta,
+                   tau_contact=1e6, h_rms=10.0**log_h, **SHAPES[shape])
+    # known limit (docs/design_decisions.md, "Reaching a steady state"): below h_rms/D = 1e-4 (D = 4w/(π²E*), e.g.
+    # 6 nm on a 1 MPa cylinder of R = 47 mm under 1.9 kN/m, D = 0.56 mm) the mixed regime between the fold of the
+    # film branch and the contact branch is not reached
+    D = 4.0 * load / (math.pi**2 * float(case.e_star))
+    assume(case.h_rms >= 1e-4 * D)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ej.ValidityWarning)
+        r = ej.stribeck(case, SPEEDS, numerics=COARSE)
+    for name in ("mu", "mu_contact", "mu_fluid", "solid_load_ratio", "min_gap", "gap", "p_fluid", "p_cont"):
+        assert np.all(np.isfinite(np.asarray(getattr(r, name)))), name
+    _check_balance(case, r, COARSE)
+    assert float(r.solid_load_ratio[0]) == pytest.approx(1.0, abs=1e-6)
