@@ -1,14 +1,16 @@
 """Robustness benchmark (issue 13): random realistic cases, a steady Stribeck curve and a transient each.
 
-Cases are drawn (seeded) from the ranges a tribologist brings: R 1–50 mm, w 10–3000 N/m, E 1–100 MPa (ν = 0.5) or
-1–210 GPa (ν = 0.3), η 1e-3–1 Pa·s, τ1 0.1–10 MPa, h_rms 3 nm–5 µm (log-uniform), three spectral shapes; plus the
-named extremes (1 nm glass on the soft cylinder, 5 µm sandblasted, steel on steel, a nearly rigid cylinder). Each
-case: a 24-speed Stribeck curve 1e-6…10 m/s with v = 0 in front; the first ``--transients`` cases also a transient
-from the dry start (a sinus or an accelerate–decelerate ramp). Checks: converged (no exception), every output
-finite, load balance ∫(p_cont + p_fluid)dx = w to 1e-6, p_fluid ≥ −1e-6 p_ref.
+Cases are drawn (seeded) from the ranges a tribologist brings: R 1–50 mm, w 10–3000 N/m, E 1–100 MPa
+(ν = 0.5) or 1–210 GPa (ν = 0.3), η 1e-3–1 Pa·s, τ1 0.1–10 MPa, h_rms 3 nm–5 µm (log-uniform), three spectral
+shapes; plus the named extremes (1 nm glass on the soft cylinder, 5 µm sandblasted, steel on steel, a nearly
+rigid cylinder, a contact of a few asperities). Each case: a 24-speed Stribeck curve 1e-6…10 m/s with v = 0 in
+front; the first ``--transients`` cases also a transient from the dry start (a sinus or an
+accelerate–decelerate ramp). Checks: converged (no exception), every output finite, load balance
+∫(p_cont + p_fluid)dx = w to 1e-6, p_fluid ≥ −1e-6 p_ref.
 
-Prints a table of failures by regime (Λ = film estimate / h_rms at the failing speed: < 1 boundary, 1–3 mixed,
-> 3 full film; the first speed: dry start), the non-finite count and the time per case; writes robustness.json.
+Prints a table of failures by regime (Λ = film estimate / h_rms − 1 at the failing speed: < 1 boundary, 1–3
+mixed, > 3 full film; v = 0 or the first speed: dry start), the non-finite count and the time per case; writes
+robustness.json.
 
     python benchmarks/robustness.py [--cases 200] [--transients 40] [--cells 320] [--seed 0]
 """
@@ -25,13 +27,13 @@ import traceback
 sys.path.insert(0, os.path.dirname(__file__))
 
 import numpy as np  # noqa: E402
+from _machine import machine, write_json  # noqa: E402
 
 import ehl_jax as ej  # noqa: E402
-from _machine import machine, write_json  # noqa: E402
 from ehl_jax.line_contact.grid import make_grid  # noqa: E402
 from ehl_jax.solvers.transient import film_estimate  # noqa: E402
 
-#: spectral shapes (H, q0, qr, q1 in rad/m): the seed's §3 shape, the IFAS printed shape, a fine-scale ground one
+#: spectral shapes (H, q0, qr, q1 in rad/m): the seed's §3 shape, the IFAS printed shape, a ground one
 SHAPES = {
     "seed": dict(hurst=0.8, q0=1e4, qr=3e5, q1=3e9),
     "ifas": dict(hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7),
@@ -96,15 +98,24 @@ def check_curve(case, curve, num) -> list[str]:
     return problems
 
 
-def run_case(case, num, transient: int | None):
+class _Skip(Exception):
+    pass
+
+
+def run_case(case, num, transient: int | None, steady: bool = True):
     row = dict(name=case.name, h_rms=float(case.h_rms), E=float(case.youngs_modulus), load=float(case.load),
                radius=float(case.radius), viscosity=float(case.viscosity))
     t0 = time.perf_counter()
     try:
+        if not steady:
+            raise _Skip
         curve = ej.stribeck(case, SPEEDS, numerics=num)
         probs = check_curve(case, curve, num)
-        row.update(steady="ok" if not probs else "bad", problems=probs, nonfinite=sum("non-finite" in p for p in probs))
+        row.update(steady="ok" if not probs else "bad", problems=probs,
+                   nonfinite=sum("non-finite" in p for p in probs))
         row["mu_range"] = [float(np.min(curve.mu)), float(np.max(curve.mu))]
+    except _Skip:
+        row.update(steady="skipped", nonfinite=0)
     except ej.ConvergenceError as e:
         v = e.info.get("speed")
         first = v is not None and v == SPEEDS[0]
@@ -122,8 +133,8 @@ def run_case(case, num, transient: int | None):
             kin, t_end = ej.AccelDecel(acceleration=2.0, v_max=1.0), 1.0
         try:
             r = ej.transient(case, kin, t_end, numerics=num, error_check=False, progress=False)
-            bad = sum(int(not np.all(np.isfinite(np.asarray(getattr(r, k))))) for k in ("mu", "min_gap",
-                                                                                        "solid_load_ratio"))
+            bad = sum(int(not np.all(np.isfinite(np.asarray(getattr(r, k)))))
+                      for k in ("mu", "min_gap", "solid_load_ratio"))
             row.update(transient="ok" if bad == 0 else "bad", transient_nonfinite=bad, transient_steps=r.steps)
         except Exception as e:  # noqa: BLE001
             row.update(transient="failed", transient_error=f"{type(e).__name__}: {e}"[:400], transient_nonfinite=0)
@@ -138,6 +149,7 @@ def main():
     ap.add_argument("--cells", type=int, default=320)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-named", action="store_true", help="skip the named extreme cases")
+    ap.add_argument("--transients-only", action="store_true", help="skip the steady curves (transients only)")
     ap.add_argument("--out", default="robustness.json")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
@@ -148,17 +160,21 @@ def main():
     rows = []
     t_all = time.perf_counter()
     for i, case in enumerate(cases):
-        row = run_case(case, num, i if i < args.transients else None)
+        if args.transients_only and i >= args.transients:
+            break
+        row = run_case(case, num, i if i < args.transients else None, steady=not args.transients_only)
         rows.append(row)
         tr = f" transient {row['transient']} ({row['transient_s']:.1f} s)" if "transient" in row else ""
         print(f"{i:4d} {case.name:28s} h={row['h_rms']:.2e} E={row['E']:.2e} w={row['load']:.3g} "
               f"steady {row['steady']} ({row['steady_s']:.1f} s){tr}"
               + (f"  [{row.get('regime')} v={row.get('speed')}] {row.get('error', '')[:160]}"
                  if row["steady"] in ("failed", "crashed") else "")
-              + (f"  {row['problems'][:3]}" if row.get("problems") else ""), flush=True)
+              + (f"  {row['problems'][:3]}" if row.get("problems") else "")
+              + (f"  [transient] {row['transient_error'][:200]}" if row.get("transient") == "failed" else ""),
+              flush=True)
     wall = time.perf_counter() - t_all
     m = machine()
-    steady_fail = [r for r in rows if r["steady"] != "ok"]
+    steady_fail = [r for r in rows if r["steady"] not in ("ok", "skipped")]
     by_regime: dict[str, int] = {}
     for r in steady_fail:
         key = r.get("regime", "checks") if r["steady"] != "bad" else "checks"
@@ -166,16 +182,17 @@ def main():
     trans = [r for r in rows if "transient" in r]
     trans_fail = [r for r in trans if r["transient"] != "ok"]
     nonfinite = sum(r.get("nonfinite", 0) + r.get("transient_nonfinite", 0) for r in rows)
-    times = np.asarray([r["steady_s"] for r in rows])
+    times = np.asarray([r["steady_s"] for r in rows if r["steady"] != "skipped"] or [0.0])
     print(f"\nmachine: {m['cpu']}, {m['cores']} cores, jax {m['jax']} ({m['backend']}); {args.cells} cells; "
           f"seed {args.seed}; {len(SPEEDS)} speeds (0, then 1e-6…10 m/s)")
     print(f"{'':24s}{'cases':>7s}{'failed':>8s}")
-    print(f"{'steady Stribeck curves':24s}{len(rows):7d}{len(steady_fail):8d}   by regime: "
+    n_steady = sum(r["steady"] != "skipped" for r in rows)
+    print(f"{'steady Stribeck curves':24s}{n_steady:7d}{len(steady_fail):8d}   by regime: "
           + (", ".join(f"{k} {v}" for k, v in sorted(by_regime.items())) or "-"))
     print(f"{'transients':24s}{len(trans):7d}{len(trans_fail):8d}")
     print(f"non-finite values: {nonfinite}")
-    print(f"time per steady curve: median {np.median(times):.2f} s, max {times.max():.1f} s (first calls include "
-          f"compiling); total {wall:.0f} s")
+    print(f"time per steady curve: median {np.median(times):.2f} s, max {times.max():.1f} s (first calls "
+          f"include compiling); total {wall:.0f} s")
     write_json(args.out, {"machine": m, "cells": args.cells, "seed": args.seed, "speeds": SPEEDS.tolist(),
                           "rows": rows, "steady_failed": len(steady_fail), "by_regime": by_regime,
                           "transients": len(trans), "transient_failed": len(trans_fail), "nonfinite": nonfinite,

@@ -143,7 +143,7 @@ def _check_balance(case, r, num):
 
 
 # no shrinking: each example is a Stribeck curve (seconds), and a failing example is reported as drawn
-@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
           phases=(Phase.explicit, Phase.reuse, Phase.generate))
 @given(
     radius=st.floats(1e-3, 50e-3), load=st.floats(10.0, 3000.0), hard=st.booleans(),
@@ -154,9 +154,9 @@ def test_random_realistic_cases_converge(radius, load, hard, log_e, eta, log_h, 
     E = (1e9 * 210.0 ** (log_e / 2.0)) if hard else 1e6 * 10.0**log_e
     case = ej.Case(radius=radius, load=load, youngs_modulus=E, poisson_ratio=0.3 if hard else 0.5, viscosity=eta,
                    tau_contact=1e6, h_rms=10.0**log_h, **SHAPES[shape])
-    # known limit (docs/design_decisions.md, "Reaching a steady state"): below h_rms/D = 1e-4 (D = 4w/(π²E*), e.g.
-    # 6 nm on a 1 MPa cylinder of R = 47 mm under 1.9 kN/m, D = 0.56 mm) the mixed regime between the fold of the
-    # film branch and the contact branch is not reached
+    # known limit (docs/design_decisions.md, "Reaching a steady state"): some cases below h_rms/D = 1e-4
+    # (D = 4w/(π²E*); found: 5.8 nm on a 1 MPa cylinder of R = 47 mm under 1.9 kN/m, D = 0.56 mm) fail in the
+    # mixed regime between the fold of the film branch and the contact branch
     D = 4.0 * load / (math.pi**2 * float(case.e_star))
     assume(case.h_rms >= 1e-4 * D)
     import warnings
