@@ -123,6 +123,52 @@ def _march_padded(case, tab, speeds, y_start, ell_start, num):
     return jax.tree_util.tree_map(lambda a: a[:n], out)
 
 
+def _primal(tree):
+    """The primal values of ``tree`` (a pytree of arrays) when it is traced by differentiation outside ``jax.jit``
+    (JVP/linearize tracers with concrete primals), with the tracers' tangents dropped; None where a leaf is
+    jit-traced (no concrete value exists)."""
+    from jax.extend.core import concrete_or_error
+
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    out = []
+    for x in leaves:
+        if isinstance(x, jax.core.Tracer):
+            try:
+                x = np.asarray(concrete_or_error(np.asarray, jax.lax.stop_gradient(x), ""))
+            except Exception:  # noqa: BLE001 - jit-traced
+                return None
+        out.append(x)
+    return jax.tree_util.tree_unflatten(treedef, out)
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _at_roots(case, tab, speeds, ys, ells, num: Numerics):
+    """Each speed re-solved from its own converged state ``ys`` (on grids of scale ``ells``): zero Newton
+    iterations, and the implicit-function-theorem tangents of every root in the case's traced fields. Outputs as
+    :func:`_march`."""
+    ct = CaseTables(tab, case)
+    ops = unit_elastic_operators(num) if num.linear_solver == "elastic" else None
+    M = unit_influence_matrix(num) if ops is None else None
+
+    def step(_, inp):
+        v, y0, e = inp
+        model = Model.build(ct, v, num, M=M, ops=ops)
+        y, st = solve_state(model, v, model.remap(y0, _old_model(ct, e, num)))
+        return None, (observables(model, y, v), y, model.grid.ell, st, model.block_norms(model.residual(y, v), y))
+
+    _, out = jax.lax.scan(step, None, (speeds, ys, ells))
+    return out
+
+
+def _at_roots_padded(case, tab, speeds, ys, ells, num):
+    """:func:`_at_roots` padded (repeating the last speed and state) to a power of two ≥ 8, like the march."""
+    n = speeds.shape[0]
+    m = max(8, 1 << (n - 1).bit_length())
+    pad = lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], m - n, axis=0)]) if m > n else a  # noqa: E731
+    out = _at_roots(case, tab, pad(speeds), pad(jnp.asarray(ys)), pad(jnp.asarray(ells)), num=num)
+    return jax.tree_util.tree_map(lambda a: a[:n], out)
+
+
 def _dry_start(case, tab, v, num: Numerics):
     """The rough-Hertz guess on the grid of speed v."""
     ct = CaseTables(tab, case)
@@ -481,9 +527,13 @@ def _retry(case, tab, num, v_from, y_from, ell_from, v_to, levels=(4, 16)):
 def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initial: SteadyState | None = None):
     """Steady states over ``speeds`` (m/s), solved in the given order by continuation.
 
-    Starts from the dry rough-Hertz state (or ``initial``). Returns a :class:`StribeckResult`. Differentiable with
-    respect to the case's numeric fields (implicit differentiation of each converged state); the shape fields
-    (hurst, q0, qr, q1, gamma) must be concrete (see :func:`ehl_jax.grad`).
+    Starts from the dry rough-Hertz state (or ``initial``); speeds the march cannot reach are repaired (the descent
+    from full film, pseudo-transient continuation, sub-steps; see :func:`_repair`). Returns a
+    :class:`StribeckResult`. Differentiable with respect to the case's numeric fields (implicit differentiation of
+    each converged state): under ``jax.grad``/``jax.jvp`` outside ``jax.jit`` the curve is first solved on the
+    primal values with every repair, then each speed is re-solved from its root for the tangents; inside
+    ``jax.jit`` it is the plain march (no Python-level repair can run there). The shape fields (hurst, q0, qr, q1,
+    gamma) must be concrete (see :func:`ehl_jax.grad`).
     """
     num = numerics or Numerics()
     tab = tables if tables is not None else table_for(case)
@@ -493,12 +543,19 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
     if not traced:
         _warn_validity(case)
     sp = jnp.atleast_1d(jnp.asarray(speeds, dtype=jnp.float64))
+    primal = _primal((case, sp)) if traced and initial is None else None
     if initial is not None:
         y0, ell0 = initial.state, initial.ell
-    else:
+    elif primal is None:
         y0, ell0 = _start(case, tab, sp[0], num)
     if traced:
-        obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
+        if primal is not None:
+            # jax.grad / jax.jvp outside jit: the curve solved on the primal values (with every repair), then
+            # each speed re-solved from its own root (zero Newton iterations) for the implicit-function tangents
+            base = stribeck(primal[0], primal[1], num, tab)
+            obs, ys, ells, st, res = _at_roots_padded(case, tab, sp, base.states, base.ell, num)
+        else:
+            obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
         obs = eqx.error_if(obs, ~jnp.all(st.converged), "ehl_jax.stribeck: a steady Newton solve did not converge")
     else:
         from .transient import single_thread_blas  # small dense LUs: threads only spin (see there)

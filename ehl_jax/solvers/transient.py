@@ -303,6 +303,8 @@ def squeeze_time(case, h) -> float:
     a = math.sqrt(4 * w * R / (math.pi * E))
     L = max(a, math.sqrt(2 * R * h))
     p = w / (2 * L)
+    if not h * h > 0:  # a closed contact (ū ≈ 1e-170 m: h² underflows): nothing to squeeze, τ_sq = ∞
+        return math.inf
     return 12 * eta * L * L / (p * h * h)
 
 
