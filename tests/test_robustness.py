@@ -168,3 +168,19 @@ def test_random_realistic_cases_converge(radius, load, hard, log_e, eta, log_h, 
         assert np.all(np.isfinite(np.asarray(getattr(r, name)))), name
     _check_balance(case, r, COARSE)
     assert float(r.solid_load_ratio[0]) == pytest.approx(1.0, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_gradient_of_a_smooth_contact_matches_central_differences():
+    """1 nm glass: the plain march up from the dry state fails, so the gradient goes through the repaired curve
+    (solved on the primal values, each speed re-solved from its root for the implicit tangents)."""
+    speeds = [1e-4, 1e-2]
+
+    def f(c):
+        return ej.stribeck(c, speeds, numerics=COARSE).mu.sum()
+
+    g = ej.grad(f, GLASS, ["viscosity"])["viscosity"]
+    eps = 1e-5
+    fd = (float(f(GLASS.replace(viscosity=GLASS.viscosity * (1 + eps))))
+          - float(f(GLASS.replace(viscosity=GLASS.viscosity * (1 - eps))))) / (2 * eps * GLASS.viscosity)
+    assert float(g) == pytest.approx(fd, rel=1e-5)
