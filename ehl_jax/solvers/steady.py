@@ -1,11 +1,15 @@
 """Steady mixed lubrication (seed §2 with ∂ū/∂t = 0) and Stribeck curves (seed §3.1).
 
 ``stribeck`` solves every speed by continuation (warm start from the previous speed, remapped to the grid of the
-new speed) inside one jitted ``lax.scan``; a speed whose Newton solve fails is repaired from the last converged
+new speed) inside one jitted ``lax.scan``. Speeds whose Newton solve fails are repaired: first every failed speed
+from there on by the descent from full film (a film-estimate start at the full-film speed, reached by
+continuation in the load for heavily loaded soft contacts, then marched down), then from the last converged
 neighbour by pseudo-transient continuation (adaptive implicit-Euler steps to the steady state), else by geometric
 sub-steps in speed, and the speeds after it are marched again from the repaired state; if everything fails a
-:class:`ConvergenceError` names the speed and its residuals. Inside ``jax.jit``/``grad`` tracing (no Python
-retries possible) a failed solve raises at run time through ``equinox.error_if`` instead of returning NaN.
+:class:`ConvergenceError` names the speed, the regime and what makes the case hard. ``steady`` starts from full
+film. Inside ``jax.jit`` (no Python retries possible) a failed solve raises at run time through
+``equinox.error_if`` instead of returning NaN; under ``jax.grad``/``jax.jvp`` outside jit the curve is solved with
+every repair on the primal values first and differentiated at its roots.
 """
 
 from __future__ import annotations
