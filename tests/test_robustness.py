@@ -87,8 +87,8 @@ def test_full_film_speed_inverts_the_film_estimate():
 
 
 def test_difficulty_names_the_regime_and_the_stiff_contact_law():
-    regime, why = difficulty(GLASS, 1e-5)
-    assert regime == "mixed" or regime in ("boundary", "full film")
+    regime, why = difficulty(GLASS, 1e-5)  # film estimate ≈ 7 nm = 7 h_rms: full film
+    assert regime == "full film"
     assert "h_rms/D" in why and "very stiff" in why and "n_cells" in why
     assert difficulty(GLASS, 0.0)[0] == "dry start"
     assert difficulty(DEFAULT, 10.0)[0] == "full film"

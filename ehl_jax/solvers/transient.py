@@ -82,6 +82,7 @@ from ..line_contact.grid import Numerics, length_scale, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
 from .steady import SteadyState, _anonymous, _warn_validity, solve_state
+from .steady import film_estimate as _steady_film_estimate
 
 __all__ = [
     "METHODS",
@@ -286,13 +287,9 @@ def _np(x) -> np.ndarray:
 
 
 def film_estimate(case, speed) -> float:
-    """Rough film thickness at speed |v| (m): h_rms + max(soft-EHL 1.4 R U^0.6 W^−0.2 (spec §11), rigid Martin
-    2.45 η|v|R/w). Only used to size time steps."""
-    R, w, eta, E = _c(case.radius), _c(case.load), _c(case.viscosity), _c(case.e_star)
-    v = abs(float(speed))
-    soft = 1.4 * R * (eta * v / (E * R)) ** 0.6 * (w / (E * R)) ** -0.2 if v > 0 else 0.0
-    rigid = 2.45 * eta * v * R / w
-    return _c(case.h_rms) + max(soft, rigid)
+    """:func:`ehl_jax.solvers.steady.film_estimate` as a concrete float (m): h_rms + max(soft EHL, rigid Martin)
+    at speed |v| (spec §11). Only used to size time steps."""
+    return _c(jax.lax.stop_gradient(_steady_film_estimate(case, float(speed))))
 
 
 def squeeze_time(case, h) -> float:
