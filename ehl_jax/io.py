@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import datetime as _dt
 import json
 import math
@@ -148,6 +149,7 @@ def table_rows(case, points: int = 200, lo: float = 0.05, hi: float = 20.0, case
 
     Builds (or loads from the disk cache) the case's tables unless ``case_tables`` (a CaseTables) is given.
     """
+    import jax
     import jax.numpy as jnp
 
     from .tabulate import tables
@@ -163,10 +165,20 @@ def table_rows(case, points: int = 200, lo: float = 0.05, hi: float = 20.0, case
     ct = case_tables if case_tables is not None else tables(case)
     s = np.geomspace(lo, hi, int(points))
     gap = jnp.asarray(s * float(case.h_rms))
+    # one compiled program for all columns (column by column, eager evaluation compiles ~50 small kernels); the
+    # case name is a static field, so it is blanked to share that program across cases of one spectral shape
+    anon = type(ct)(ct.tab, ct.case.replace(name=""))
+    cols = jax.device_get(_table_columns()(anon, gap))
     rows = {"gap_over_hrms": s}
-    for col, meth in _TABLE_SOURCE.items():
-        rows[col] = np.asarray(getattr(ct, meth)(gap), dtype=float)
+    rows.update({col: np.asarray(cols[col], dtype=float) for col in _TABLE_SOURCE})
     return rows
+
+
+@functools.cache
+def _table_columns():
+    import jax
+
+    return jax.jit(lambda ct, gap: {col: getattr(ct, meth)(gap) for col, meth in _TABLE_SOURCE.items()})
 
 
 def stribeck_rows(result) -> dict:

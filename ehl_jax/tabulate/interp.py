@@ -23,7 +23,6 @@ import interpax
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy.interpolate import PchipInterpolator
 
 from .. import _config  # noqa: F401
 
@@ -48,6 +47,8 @@ class _Hermite(eqx.Module):
         f = np.asarray(f, float)
         if not _uniform(x):
             raise ValueError("table grid must be uniform in ln pi")
+        from scipy.interpolate import PchipInterpolator  # at build time only (scipy.interpolate: 0.4 s to import)
+
         fx = PchipInterpolator(x, f, axis=axis).derivative()(x)
         return cls(jnp.asarray(x), jnp.asarray(f), jnp.asarray(fx))
 
@@ -83,6 +84,8 @@ class Tables(eqx.Module):
     @classmethod
     def from_arrays(cls, t: dict, kind: str = "persson") -> "Tables":
         """From the dict of :func:`ehl_jax.tabulate.compute.compute_table` (resampled to a uniform grid)."""
+        from scipy.interpolate import PchipInterpolator
+
         lp = np.asarray(t["log_pi"], float)
         lpu = np.linspace(lp[0], lp[-1], max(len(lp), 200))
         rs = lambda y: PchipInterpolator(lp, np.asarray(y, float), axis=-1)(lpu)  # noqa: E731
