@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/stribeck.py
 	$(BIN)/python benchmarks/transient.py
 	$(BIN)/python benchmarks/fit.py
+	$(BIN)/python benchmarks/latency.py
 
 # random realistic cases: steady Stribeck curves and transients, failures by regime (about an hour on 2 cores)
 robustness: $(STAMP)

@@ -3,7 +3,7 @@ run (two periods, h_rms = 1 µm) and Fig. 7 ramp run (t0 = 2 ms, the whole 12.3 
 settings and refined (every step halved: ``refine_grid`` of the default run's nodes, so μ is compared at the same
 times), and the time of one reverse-mode gradient of mean μ over the Fig. 9 run with respect to (τ1, η, h_rms).
 
-Usage: ``python benchmarks/transient.py [--cells N ...] [--json PATH] [--no-fig7] [--no-grad]``
+Usage: ``python benchmarks/transient.py [--cells N ...] [--json PATH] [--no-fig7] [--no-grad] [--engine graph|python]``
 (default ``--cells 80``; the library default grid is ``ej.Numerics().n_cells`` cells). Prints a table and writes
 ``transient.json``. "compile" is the first call of a short warm-up run (compile + a few steps).
 """
@@ -27,11 +27,14 @@ from ehl_jax import transient_presets as tp
 from ehl_jax.solvers.transient import refine_grid, single_thread_blas
 
 
+ENGINE = None
+
+
 def _run(preset, num, **kw):
     p = tp.get(preset)
     case = p.load_case()
     t0 = time.perf_counter()
-    r = ej.transient(case, p.kinematics, p.t_end, numerics=num, progress=False, **kw)
+    r = ej.transient(case, p.kinematics, p.t_end, numerics=num, progress=False, engine=ENGINE, **kw)
     jax.block_until_ready(r.mu)
     return r, time.perf_counter() - t0
 
@@ -40,7 +43,7 @@ def bench_case(preset, num):
     p = tp.get(preset)
     case = p.load_case()
     t0 = time.perf_counter()  # warm-up: compile every jitted piece on a short window
-    ej.transient(case, p.kinematics, min(p.t_end, 0.01), numerics=num, progress=False)
+    ej.transient(case, p.kinematics, min(p.t_end, 0.01), numerics=num, progress=False, engine=ENGINE)
     compile_s = time.perf_counter() - t0
     r, wall = _run(preset, num)
     rf, wall_f = _run(preset, num, time_grid=refine_grid(r.time_grid), error_check=False)
@@ -64,7 +67,7 @@ def bench_grad(r, num):
 
     def mean_mu(c):
         return jnp.mean(ej.transient(c, p.kinematics, p.t_end, numerics=num, time_grid=grid, length_scale=ell,
-                                     error_check=False, progress=False).mu)
+                                     error_check=False, progress=False, engine=ENGINE).mu)
 
     params = ("tau_contact", "viscosity", "h_rms")
     t0 = time.perf_counter()
@@ -87,7 +90,10 @@ def main(argv=None):
     ap.add_argument("--json", default="transient.json")
     ap.add_argument("--no-fig7", action="store_true")
     ap.add_argument("--no-grad", action="store_true")
+    ap.add_argument("--engine", choices=["graph", "python"], default="graph")
     args = ap.parse_args(argv)
+    global ENGINE
+    ENGINE = args.engine
     m = machine()
     rows, grads = [], []
     with single_thread_blas():
@@ -101,7 +107,7 @@ def main(argv=None):
                 grads.append(bench_grad(r9, num))
     d = ej.Numerics()
     print(f"machine: {m['cpu']}, {m['cores']} cores, jax {m['jax']} ({m['backend']}); grid: N cells as listed, "
-          f"domain ±{d.domain}ℓ, sinh stretch {d.stretch}; method cn, dt_scale 1, adaptive steps")
+          f"domain ±{d.domain}ℓ, sinh stretch {d.stretch}; method cn, dt_scale 1, adaptive steps, engine {ENGINE}")
     hdr = (f"{'case':<16} {'setting':<15} {'cells':>5} {'compile s':>9} {'wall s':>7} {'steps':>6} {'Newton':>7} "
            f"{'N/step':>6} {'dmu(dt/2)':>9} {'est':>7}")
     print(hdr)
@@ -113,7 +119,7 @@ def main(argv=None):
         print(f"gradient of mean mu over fig9 (cells {g['cells']}, {g['steps']} steps) w.r.t. tau1, eta, h_rms: "
               f"first call {g['grad_first_s']:.1f} s, then {g['grad_s']:.2f} s = {g['grad_over_forward']:.2f} x the "
               f"forward run on the same grid ({g['forward_same_grid_s']:.2f} s)")
-    write_json(args.json, {"machine": m, "rows": rows, "gradients": grads})
+    write_json(args.json, {"machine": m, "engine": ENGINE, "rows": rows, "gradients": grads})
 
 
 if __name__ == "__main__":

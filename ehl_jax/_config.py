@@ -14,10 +14,15 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 
+def cache_root() -> Path | None:
+    """``$EHL_JAX_CACHE`` (default ``~/.cache/ehl_jax``): tables, XLA programs, exported programs."""
+    return Path(os.environ.get("EHL_JAX_CACHE", Path.home() / ".cache" / "ehl_jax"))
+
+
 def _persistent_cache():
     if os.environ.get("EHL_JAX_XLA_CACHE", "1") == "0" or jax.config.jax_compilation_cache_dir:
         return
-    root = Path(os.environ.get("EHL_JAX_CACHE", Path.home() / ".cache" / "ehl_jax"))
+    root = cache_root()
     try:
         (root / "xla").mkdir(parents=True, exist_ok=True)
     except OSError:  # read-only home: compile every time

@@ -285,6 +285,48 @@ class Function(Kinematics):
         return f"function:{getattr(self.fn, '__name__', 'user')}"
 
 
+class _Canonical(Kinematics):
+    """v(t) = A sin(2π f t + φ) + a piecewise-linear part through (times, speeds) (left-continuous at repeated
+    times): the one form of :class:`Sinus`, :class:`MultiRamp`, :class:`AccelDecel`, :class:`Piecewise` and
+    :class:`Constant` that the compiled transient march evaluates, so that one compiled program serves all of them
+    (the table is padded to a power of two ≥ 32 knots by repeating the last). Built by :func:`canonical`."""
+
+    amplitude: object
+    frequency: object
+    phase: object
+    table: Piecewise
+
+    def v(self, t):
+        t = jnp.asarray(t)
+        return self.amplitude * jnp.sin(2.0 * jnp.pi * self.frequency * t + self.phase) + self.table.v(t)
+
+
+def _padded(times, speeds) -> Piecewise:
+    t, s = np.asarray(times, dtype=float), np.asarray(speeds, dtype=float)
+    m = max(32, 1 << max(0, math.ceil(math.log2(t.size))))
+    return Piecewise(np.concatenate([t, np.full(m - t.size, t[-1])]), np.concatenate([s, np.full(m - t.size, s[-1])]))
+
+
+def canonical(k: Kinematics) -> Kinematics:
+    """The kinematics as :class:`_Canonical` (same v(t)) where it has that form; other kinematics (a user
+    :class:`Function`) unchanged. Needs concrete parameters."""
+    if isinstance(k, Sinus):
+        return _Canonical(jnp.asarray(_f(k.amplitude)), jnp.asarray(_f(k.frequency)), jnp.asarray(_f(k.phase)),
+                          _padded([0.0], [0.0]))
+    zero = jnp.asarray(0.0)
+    if isinstance(k, MultiRamp):
+        V, t0, t1, t2, t3 = (_f(x) for x in (k.v_max, k.t0, k.t1, k.t2, k.t3))
+        return _Canonical(zero, zero, zero, _padded([0.0, t0, t1, t2, t3, t3 + t0], [0.0, V, V, 0.0, 0.0, V]))
+    if isinstance(k, AccelDecel):
+        tp, V = _f(k.t_peak), _f(k.v_max)
+        return _Canonical(zero, zero, zero, _padded([0.0, tp, 2 * tp], [0.0, V, 0.0]))
+    if isinstance(k, Piecewise):
+        return _Canonical(zero, zero, zero, _padded(np.asarray(k.times), np.asarray(k.speeds)))
+    if isinstance(k, Constant):
+        return _Canonical(zero, zero, zero, _padded([0.0, 0.0], [0.0, _f(k.speed)]))
+    return k
+
+
 def as_kinematics(k) -> Kinematics:
     """A Kinematics from a Kinematics, a SPEC string (:func:`parse_kinematics`), a number (Constant) or a callable."""
     if isinstance(k, Kinematics):

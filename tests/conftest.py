@@ -18,6 +18,9 @@ def _cache_dir() -> str:
 
 
 os.environ.setdefault("EHL_JAX_CACHE", _cache_dir())
+# the tests call the jitted solvers directly: exported programs (ehl_jax._programs) would compile every solver a
+# second time (once exported for concrete calls, once jitted for the gradient tests); test_programs.py covers them
+os.environ.setdefault("EHL_JAX_EXPORT", "0")
 
 import ehl_jax  # noqa: F401  (x64 on; after EHL_JAX_CACHE is set)
 

@@ -28,7 +28,7 @@ from ehl_jax.kinematics import (
 )
 from ehl_jax.reference.squeeze import squeeze_film_cylinder
 from ehl_jax.solvers import transient as tr
-from ehl_jax.solvers.transient import refine_grid, time_grid, transient
+from ehl_jax.solvers.transient import _driver, _grid, _scheme, refine_grid, time_grid, transient
 
 NUM = ej.Numerics(n_cells=80)
 DEFAULT = ej.Case.preset("default")
@@ -172,11 +172,11 @@ def test_mass_balance_with_cavitation(sinus_run):
     """Sliding: cell by cell, dx Δū + Δt[θ out + (1−θ) out_prev] vanishes in pressurised cells and is ≥ 0 (fluid
     only created, never destroyed) where the film cavitates (p_fluid = 0, spec §2.3: not mass-conserving)."""
     r = sinus_run
-    case, ell, num = ej.Case.preset("default").replace(name=""), tr._f64(r.ell), r.numerics
+    case, ell, num = ej.Case.preset("default").replace(name=""), _grid._f64(r.ell), r.numerics
     tab = ej.tables(case).tab
-    model = tr._model(case, tab, ell, num)
+    model = _scheme._model(case, tab, ell, num)
     dx = np.asarray(model.grid.dx)
-    point = lambda k: tr._point(case, tab, ell, r.states[k], jnp.asarray(r.speed[k]), num)
+    point = lambda k: _scheme._point(case, tab, ell, r.states[k], jnp.asarray(r.speed[k]), num)
     worst_p, worst_neg, checked, cavitating = 0.0, 0.0, 0, 0
     k0 = int(np.argmax(r.t > 0.01))  # once the film carries pressure (before it, fluxes are at the ε level)
     for k in np.unique(np.linspace(k0, r.t.size - 1, 40).astype(int)):
@@ -454,9 +454,9 @@ def test_fig12_boundary_stress_scales_the_plateau_only():
     r10 = _ifas("ifas-R2.5mm-sf10", 0.5)
     c1 = ej.Case.preset("ifas-R2.5mm-sf1").replace(name="")
     tab = ej.tables(c1).tab
-    ell = tr._f64(r10.ell)
+    ell = _grid._f64(r10.ell)
     for k in np.unique(np.linspace(0, r10.t.size - 1, 9).astype(int)):
-        sc = tr._point(c1, tab, ell, r10.states[k], jnp.asarray(r10.speed[k]), NUM)[0]
+        sc = _scheme._point(c1, tab, ell, r10.states[k], jnp.asarray(r10.speed[k]), NUM)[0]
         expect = float(r10.mu_fluid[k]) + 0.1 * float(r10.mu_contact[k])
         assert float(sc["mu"]) == pytest.approx(expect, rel=1e-9, abs=1e-12)
     (v, mu, mc, _), _ = _branches(r10)
@@ -562,7 +562,7 @@ def test_euler_and_bdf2_agree_with_crank_nicolson():
 def test_failed_step_is_repaired_or_reported(monkeypatch):
     """A step whose Newton solve fails is re-solved with sub-steps; if those fail, ConvergenceError names the time,
     the speed and the residuals (never NaN output). Newton failure is simulated above a speed."""
-    real = tr._chunk
+    real = _scheme._chunk
 
     def failing(limit):
         def chunk(case, tab, ell, carry, xs, num):
@@ -576,11 +576,11 @@ def test_failed_step_is_repaired_or_reported(monkeypatch):
         return chunk
 
     def _carry_before(carry, ys, gs, os_, k):
-        return tr._Runner.carry_at(carry, (ys, None, None, None, gs, os_), k)
+        return _driver._Runner.carry_at(carry, (ys, None, None, None, gs, os_), k)
 
-    monkeypatch.setattr(tr, "_chunk_fn", lambda tree: failing(0.05))
+    monkeypatch.setattr(_driver, "_chunk_fn", lambda tree: failing(0.05))
     with pytest.raises(ej.ConvergenceError) as e:
-        transient(DEFAULT, Sinus(1.0, 1.0), 0.02, numerics=NUM, error_check=False, adapt=False)
+        transient(DEFAULT, Sinus(1.0, 1.0), 0.02, numerics=NUM, error_check=False, adapt=False, engine="python")
     msg = str(e.value)
     assert "t = " in msg and "v = " in msg and "sub-steps" in msg
     assert e.value.info["speed"] > 0.05 and 0 < e.value.info["time"] < 0.02 and len(e.value.info["residuals"]) == 3
@@ -595,7 +595,7 @@ def test_failed_step_is_repaired_or_reported(monkeypatch):
             c_out = tuple(jnp.asarray(a) for a in _carry_before(carry, ys, gs, os_, first))
         return c_out, (ys, st, res, sc, gs, os_)
 
-    monkeypatch.setattr(tr, "_chunk_fn", lambda tree: failing_long)
-    r = transient(DEFAULT, Sinus(1.0, 1.0), 0.02, numerics=NUM, error_check=False, adapt=False)
+    monkeypatch.setattr(_driver, "_chunk_fn", lambda tree: failing_long)
+    r = transient(DEFAULT, Sinus(1.0, 1.0), 0.02, numerics=NUM, error_check=False, adapt=False, engine="python")
     assert r.repaired_steps > 0 and np.all(np.isfinite(np.asarray(r.mu)))
     assert np.all(np.diff(r.time_grid) > 0) and np.any(r.substeps > 1)

@@ -25,6 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .. import _config  # noqa: F401
+from .._programs import exported
 from ..errors import ConvergenceError, ParameterError
 from ..friction import FIELDS, SCALARS, observables
 from ..line_contact.elasticity import unit_elastic_operators, unit_influence_matrix
@@ -76,7 +77,7 @@ def _cont_param(v):
     return jnp.arcsinh(v / 1e-9)
 
 
-@partial(jax.jit, static_argnames=("num",))
+@exported(static_argnames=("num",))
 def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
     """Continuation over ``speeds`` from state ``y_start`` on the grid of length scale ``ell_start``.
 
@@ -186,7 +187,7 @@ def _dry_start(case, tab, v, num: Numerics):
 COARSE_FACTOR, COARSE_MIN_CELLS = 4, 40
 
 
-@partial(jax.jit, static_argnames=("num",))
+@exported(static_argnames=("num",))
 def _coarse_start(case, tab, v, num: Numerics):
     """The start of a march at speed v: the rough-Hertz guess solved at v on a grid of a quarter of the cells, then
     interpolated to the full grid (:meth:`Model.remap`); the plain rough-Hertz guess where that solve fails.
@@ -295,8 +296,13 @@ def _descent(case, tab, num, v_to):
 
 
 def _anonymous(case):
-    """The case without its (static) name, so differently named cases share one compiled solver."""
-    return case if case.name == "" else dataclasses.replace(case, name="")
+    """The case without its (static) name and with every number a strongly typed float64 array, so that differently
+    named cases, and concrete and differentiated calls (where the traced fields are float64 arrays and the others
+    Python floats), share one compiled solver."""
+    case = case if case.name == "" else dataclasses.replace(case, name="")
+    return jax.tree_util.tree_map(
+        lambda x: jnp.asarray(x, dtype=jnp.float64) if isinstance(x, (float, int)) and not isinstance(x, bool) else x,
+        case)
 
 
 def _check_speeds(speeds) -> np.ndarray:

@@ -1,0 +1,144 @@
+"""Exported programs: the hot jitted solvers, serialised once (``jax.export``) so that a fresh process runs them
+without tracing or lowering them again.
+
+A CLI call is a new process. Tracing the Stribeck march and its start (a Newton solve with a structured Jacobian
+inside ``lax.scan``) and lowering them to StableHLO takes ~5 s on a 2-core CPU, every time; the persistent
+compilation cache (:mod:`ehl_jax._config`) only covers the XLA compile after that. :func:`exported` wraps a jitted
+function so that a *concrete* call (no tracers among its arguments) looks up a serialised export of it in
+``$EHL_JAX_CACHE/programs`` — keyed by the function, the package source, the JAX version, the backend, the pytree
+structure and static values of the arguments and their shapes and dtypes — and runs that; on a miss it exports,
+saves and runs. Calls under ``jax.grad``/``jax.jit``/``jax.vmap`` (tracers) use the jitted function itself, as
+does everything when ``EHL_JAX_EXPORT=0``. An entry that cannot be read (a different JAX, a damaged file) is
+rebuilt.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import inspect
+import os
+import pickle
+import tempfile
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+
+from . import _config
+
+_MEMO: dict = {}
+
+
+@functools.cache
+def _source_key() -> str:
+    """Hash of every source file of the package, the JAX version and the backend."""
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent
+    for p in sorted(root.rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode())
+        h.update(p.read_bytes())
+    h.update(jax.__version__.encode())
+    h.update(jax.default_backend().encode())
+    return h.hexdigest()[:16]
+
+
+def _folder() -> Path | None:
+    root = _config.cache_root()
+    if root is None:
+        return None
+    path = root / "programs"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return path
+
+
+def enabled() -> bool:
+    return os.environ.get("EHL_JAX_EXPORT", "1") != "0"
+
+
+def exported(static_argnames=()):
+    """Decorator: ``jax.jit(fn, static_argnames=...)`` whose concrete calls run a cached ``jax.export`` of it."""
+    static_argnames = tuple(static_argnames)
+
+    def wrap(fn):
+        jitted = jax.jit(fn, static_argnames=static_argnames)
+        name = f"{fn.__module__}.{fn.__qualname__}"
+
+        sig = inspect.signature(fn)
+
+        @functools.wraps(fn)
+        def call(*args, **kwargs):
+            bound = sig.bind(*args, **kwargs)
+            bound.apply_defaults()
+            named = dict(bound.arguments)
+            statics = {k: named.pop(k) for k in static_argnames if k in named}
+            args, kwargs = (), named
+            leaves, treedef = jax.tree_util.tree_flatten((args, kwargs))
+            if not enabled() or any(isinstance(x, jax.core.Tracer) for x in leaves):
+                return jitted(*args, **kwargs, **statics)
+            leaves = [x if isinstance(x, jax.Array) else jnp.asarray(x) for x in leaves]
+            specs = [jax.ShapeDtypeStruct(x.shape, x.dtype, weak_type=x.weak_type) for x in leaves]
+            key_src = repr((name, _source_key(), str(treedef), sorted((k, repr(v)) for k, v in statics.items()),
+                            [(s.shape, str(s.dtype), s.weak_type) for s in specs]))
+            key = hashlib.sha256(key_src.encode()).hexdigest()[:24]
+            entry = _MEMO.get(key) or _load(key)
+            if entry is None:
+                entry = _export(fn, treedef, specs, statics, key)
+                if entry is None:  # not exportable: the jitted function
+                    return jitted(*args, **kwargs, **statics)
+            exp, out_tree = entry
+            _MEMO[key] = entry
+            return jax.tree_util.tree_unflatten(out_tree, exp.call(*leaves))
+
+        call.jitted = jitted
+        return call
+
+    return wrap
+
+
+def _load(key):
+    folder = _folder()
+    if folder is None:
+        return None
+    path = folder / f"{key}.pkl"
+    if not path.is_file():
+        return None
+    try:
+        with open(path, "rb") as fh:
+            blob, out_tree = pickle.load(fh)
+        return jax.export.deserialize(bytearray(blob)), out_tree
+    except Exception:  # noqa: BLE001 - unreadable entry: rebuilt
+        return None
+
+
+def _export(fn, treedef, specs, statics, key):
+    box = []
+
+    def flat(*leaves):
+        args, kwargs = jax.tree_util.tree_unflatten(treedef, leaves)
+        out_leaves, out_tree = jax.tree_util.tree_flatten(fn(*args, **kwargs, **statics))
+        box.append(out_tree)
+        return out_leaves
+
+    try:
+        exp = jax.export.export(jax.jit(flat))(*specs)
+        blob = exp.serialize()
+    except Exception:  # noqa: BLE001 - e.g. a host callback: not exportable
+        return None
+    entry = (exp, box[0])
+    folder = _folder()
+    if folder is not None:
+        try:
+            fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+            with os.fdopen(fd, "wb") as fh:
+                pickle.dump((bytes(blob), box[0]), fh)
+            os.replace(tmp, folder / f"{key}.pkl")
+        except Exception:  # noqa: BLE001 - e.g. a pytree that does not pickle: used in this process only
+            try:
+                os.unlink(tmp)
+            except OSError:
+                pass
+    return entry

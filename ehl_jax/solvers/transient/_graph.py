@@ -1,0 +1,345 @@
+"""``engine="graph"`` of :func:`~ehl_jax.transient`: the inputs of the compiled march (:mod:`._compiled`), its
+status (errors), and the result (trimmed outside ``jax.jit``, padded inside), snapshots and the error estimate."""
+
+from __future__ import annotations
+
+import math
+import sys
+from functools import partial
+import time as _time
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ... import _config  # noqa: F401
+from ...errors import ConvergenceError, ParameterError
+from ...friction import FIELDS
+from ...kinematics import Function, canonical
+from ...line_contact.grid import length_scale
+from ..steady import film_estimate
+from ._compiled import (
+    DONE,
+    FAILED,
+    PROGRESS,
+    SC_KEYS,
+    _march,
+    _march_diff,
+    _startup,
+    pad_nodes,
+    pow2_at_least,
+    resume_of,
+    start,
+)
+from ._grid import (
+    C_START,
+    ERROR_WINDOW,
+    GAP_FLOOR,
+    GROWTH,
+    MU_FLOOR,
+    N_MIN,
+    _c,
+    _f64,
+    _np,
+    _speed_range,
+    refine_grid,
+)
+from ._results import TransientResult, TransientState
+from ._scheme import _dry_guess, _film_state, _point, _step_solve
+
+#: ``max_steps`` inside ``jax.jit`` when not given (the a-priori grid needs concrete case values)
+MAX_STEPS_TRACED = 4096
+
+
+def squeeze_time_jnp(case, h):
+    """:func:`~ehl_jax.solvers.transient.squeeze_time` in JAX (traceable): 12 η L²/(p h²), L = max(a, √(2Rh)),
+    p = w/(2L); ∞ for a closed contact (h² underflows)."""
+    R, w, eta, E = case.radius, case.load, case.viscosity, case.e_star
+    a = jnp.sqrt(4 * w * R / (jnp.pi * E))
+    L = jnp.maximum(a, jnp.sqrt(2 * R * h))
+    p = w / (2 * L)
+    h2 = h * h
+    return jnp.where(h2 > 0, 12 * eta * L * L / (p * jnp.where(h2 > 0, h2, 1.0)), jnp.inf)
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _dry_state(case, tab, ell, num):
+    """The dry steady state (v = 0, all load on the asperities): one implicit step of 'infinite' length from the
+    rough-Hertz guess; (y, converged). (Its own small program: the Python driver's chunk is not compiled for it.)"""
+    from ...line_contact.model import Transient
+    from ._grid import DT_DRY
+    from ._scheme import _model
+
+    model = _model(case, tab, ell, num)
+    guess = _dry_guess(case, tab, ell, num)
+    g = model.fields(guess)["gap"]
+    tr = Transient(gap_prev=g, out_prev=jnp.zeros(num.n_cells), dt=_f64(DT_DRY), theta=_f64(1.0))
+    y, st = _step_solve(model, _f64(0.0), tr, guess)
+    return y, st[0] > 0.5
+
+
+def _v0(kin) -> float:
+    with jax.ensure_compile_time_eval():
+        return float(np.asarray(kin.v(0.0)))
+
+
+def _initial_traced(case, tab, ell, num, initial, kin):
+    n = num.n_cells
+    if isinstance(initial, str):
+        if initial != "dry":
+            raise ParameterError("initial", initial, "", "'dry', h0 in m or a state vector inside jax.jit")
+        y, ok = _dry_state(case, tab, ell, num)
+        y = eqx.error_if(y, ~ok, "ehl_jax.transient: the dry initial state (v = 0) did not converge inside jax.jit "
+                                 "(run the case outside jax.jit for the fallback and the residuals)")
+        return y, 0.0
+    if isinstance(initial, (int, float)) and not isinstance(initial, bool):
+        if not (math.isfinite(initial) and initial > 0):
+            raise ParameterError("initial", initial, "m", "a film thickness > 0")
+        return _film_state(case, tab, ell, _f64(float(initial)), num), _v0(kin)
+    if isinstance(initial, (TransientResult, TransientState)):
+        st = initial.final if isinstance(initial, TransientResult) else initial
+        return jnp.asarray(st.state), float(st.speed)
+    y = jnp.asarray(initial, dtype=jnp.float64)
+    if y.shape != (2 * n + 1,):
+        raise ParameterError("initial", f"array of shape {y.shape}", "", f"a state vector of shape ({2 * n + 1},)")
+    return y, _v0(kin)
+
+
+def _check_engine_inputs(case, kin):
+    if isinstance(kin, Function):
+        try:
+            jax.eval_shape(lambda t: kin.v(t), jnp.zeros(()))
+        except Exception as e:  # noqa: BLE001
+            raise ParameterError("kinematics", "a Python callable", "", "a JAX-traceable v(t) for engine 'graph'",
+                                 "use a kinematics class or engine='python'") from e
+    if any(type(x).__name__ == "JVPTracer" for x in jax.tree_util.tree_leaves(case)):
+        raise ParameterError("engine", "graph", "", "reverse mode (jax.grad, jax.vjp) with engine 'graph'",
+                             "forward mode (jax.jvp, jax.jacfwd) needs engine='python'")
+
+
+def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt, num, snaps, grid_in, dt_max,
+                    dt_min, v_ref, ell_in, error_check, progress, store_states, max_steps, traced, wall0):
+    from ._driver import _film_length_scale, _initial_state, _node_codes, _nodes, _progress_bar
+
+    _check_engine_inputs(case, kin)
+    concrete = not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(case))
+    vmax = _speed_range(kin, t_end)
+    chained = initial.final if isinstance(initial, TransientResult) else initial
+    if ell_in is not None:
+        ell = _f64(float(ell_in))
+    elif isinstance(chained, TransientState):
+        ell = _f64(float(chained.ell))
+    elif traced:
+        ell = length_scale(case, vmax)
+        if isinstance(initial, (int, float)) and not isinstance(initial, bool):
+            ell = jnp.maximum(ell, jnp.sqrt(4.0 * case.load * case.radius / (jnp.pi * case.e_star)
+                                            + 2.0 * case.radius * float(initial)))
+        ell = jax.lax.stop_gradient(jnp.asarray(ell, jnp.float64))
+    else:
+        ell = _f64(max(_c(length_scale(case, vmax)), _film_length_scale(case, chained)))
+
+    if traced:
+        y0, v0 = _initial_traced(case, tab, ell, num, initial, kin)
+    elif isinstance(initial, str) and initial == "dry":
+        y0, ok = _dry_state(case, tab, ell, num)
+        v0 = 0.0
+        if not bool(_np(ok)):  # the Python driver's start, with the steady solver's fallback
+            y0, v0 = _initial_state(case, tab, ell, num, initial, kin)
+    else:
+        y0, v0 = _initial_state(case, tab, ell, num, initial, kin)
+    sc0, g0, o0, _ = _point(case, tab, ell, y0, _f64(v0), num)
+
+    # nodes: breakpoints, snapshot times and t_end (the march chooses its own steps), or the given grid
+    if grid_in is not None:
+        tg, _ = _nodes(case, kin, t_end, snaps, grid_in, False, dt_scale, dt_max, dt_min, v_ref, None)
+    else:
+        tg = np.unique(np.concatenate([[0.0, t_end], kin.breakpoints(t_end), snaps]))
+        tg = tg[(tg >= 0) & (tg <= t_end)]
+    codes = _node_codes(kin, t_end, tg)
+    nodes_p, codes_p = pad_nodes(tg, codes)
+    # outside jax.jit: calls of SEGMENT steps, each resuming where the last stopped (one compile for every length);
+    # inside: one call with buffers of max_steps (a power of two ≥ it) entries
+    size = SEGMENT if not traced else (pow2_at_least(max_steps) if max_steps is not None else MAX_STEPS_TRACED)
+    limit = int(max_steps) if max_steps is not None else (2**62 if not traced else size)
+
+    h_fast = film_estimate(case, vmax)
+    dt0 = C_START * jnp.minimum(squeeze_time_jnp(case, h_fast), squeeze_time_jnp(case, sc0["min_gap"]))
+    given = grid_in is not None
+    ctrl = dict(
+        t0=0.0, v0=v0, t_end=t_end, dt0=dt0,
+        dt_max=np.inf if given else (float(dt_max) if dt_max is not None else t_end / N_MIN),
+        dt_min=float(dt_min) if dt_min is not None else 1e-9 * t_end,
+        v_ref=float(v_ref) if v_ref is not None else max(1e-3 * vmax, 1e-12),
+        s=np.inf if given else float(dt_scale), growth=np.inf if given else GROWTH,
+        adapt=0.0 if (given or not adapt) else 1.0,
+        bdf2=1.0 if method == "bdf2" else 0.0, theta=1.0 if method == "bdf2" else float(th),
+        startup_n=float(_startup(method)),
+        gap_floor=GAP_FLOOR * case.h_rms, mu_ref=MU_FLOOR, dt_prev=0.0, startup=float(_startup(method)),
+        restart=1.0, limit=float(min(limit, size)),
+    )
+    ctrl = {k: jax.lax.stop_gradient(jnp.asarray(v, jnp.float64)) for k, v in ctrl.items()}
+
+    if progress is None:
+        progress = concrete and sys.stderr.isatty()
+    bar = _progress_bar(t_end) if progress else None
+    PROGRESS["bar"] = bar
+    carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p)
+    kin_g = canonical(kin)  # one compiled program for every kinematics of the canonical form
+    nodes_j, codes_j = jnp.asarray(nodes_p), jnp.asarray(codes_p)
+    parts, total = [], 0
+    t_init = _time.perf_counter()
+    try:
+        while True:
+            S = _march_diff(case, tab, ell, carry, sc_k, kin_g, nodes_j, codes_j, ctrl, resume, num, int(size),
+                            bool(progress))
+            if traced:
+                break
+            status, k = int(_np(S["status"])), int(_np(S["k"]))
+            parts.append((S, k))
+            total += k
+            if status == FAILED:
+                f = _np(S["fail"])
+                raise ConvergenceError(
+                    f"transient step did not converge at t = {f[0]:.6g} s (v = {f[1]:.6g} m/s, step {f[2]:.3g} s): "
+                    f"max scaled residuals gap {f[3]:.3g}, Reynolds {f[4]:.3g}, load {f[5]:.3g} after {int(f[6])} "
+                    f"Newton iterations, also with implicit-Euler sub-steps down to 1/{REPAIR_TEXT} of the step "
+                    "(engine 'graph')",
+                    time=float(f[0]), speed=float(f[1]), residuals=f[3:6].tolist(),
+                )
+            if status == DONE:
+                break
+            if total >= limit or k == 0:
+                raise ParameterError("max_steps", limit if max_steps is not None else None, "steps",
+                                     "enough accepted steps for the run", f"the run reached t = "
+                                     f"{float(_np(S['t'])):.6g} s of t_end = {t_end:g} s after {total} steps; pass "
+                                     "a larger max_steps= or a larger dt_scale")
+            carry = (S["y"], S["g"], S["gp"], S["o"], S["yp"])
+            sc_k = {key: S["SC"][key][k] for key in SC_KEYS}
+            resume = resume_of(S)
+            ctrl = dict(ctrl, limit=jnp.asarray(float(min(limit - total, size)), jnp.float64))
+    finally:
+        PROGRESS["bar"] = None
+        if bar is not None:
+            bar.close()
+    t_march = _time.perf_counter()
+
+    if traced:
+        S["T"] = eqx.error_if(S["T"], S["status"] != DONE,
+                              "ehl_jax.transient (engine 'graph'): the run stopped before t_end - a step did not "
+                              "converge even with implicit-Euler sub-steps, or max_steps was reached (run the case "
+                              "outside jax.jit for the time, speed and residuals, or pass a larger max_steps)")
+        result = _result([(S, None)], sc0, case, tab, ell, num, kin, method, snaps, store_states, traced=True)
+        result.n_points = S["k"] + 1
+        return result
+
+    result = _result(parts, sc0, case, tab, ell, num, kin, method, snaps, store_states or error_check,
+                     traced=False)
+    t_assemble = _time.perf_counter()
+    if error_check and result.steps >= 4 and concrete:
+        result.error_estimate = _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, int(size))
+    if not store_states:
+        result.states = result.states[-1:]
+    result.timings = dict(initial=t_init - wall0, march=t_march - t_init, assemble=t_assemble - t_march,
+                          error_check=_time.perf_counter() - t_assemble)
+    result.wall_time = _time.perf_counter() - wall0
+    return result
+
+
+REPAIR_TEXT = "4^12"
+#: accepted steps per call of the compiled march outside jax.jit
+SEGMENT = 1024
+
+
+def _result(parts, sc0, case, tab, ell, num, kin, method, snaps, store_states, traced):
+    """The TransientResult of the calls ``parts`` ((S, k) each; k None: the whole padded buffers, inside jit)."""
+    has_tracers = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves([p[0] for p in parts]))
+    if not has_tracers:
+        parts = [(jax.device_get(S), k) for S, k in parts]  # host arrays (no small compiles for slices)
+    xp = jnp if has_tracers else np
+
+    def cat(get):
+        if traced:
+            return get(parts[0][0])
+        pieces = [get(S)[(0 if i == 0 else 1) : k + 1] for i, (S, k) in enumerate(parts)]
+        return pieces[0] if len(pieces) == 1 else xp.concatenate(pieces)
+
+    T, V = cat(lambda S: S["T"]), cat(lambda S: S["V"])
+    sc = {key: cat(lambda S, key=key: S["SC"][key]) for key in SC_KEYS}
+    Y = cat(lambda S: S["Y"]) if store_states else None
+    stats = {name: cat(lambda S, key=key: S[key]) for name, key in
+             (("iterations", "IT"), ("residual", "RES"), ("theta", "TH"), ("substeps", "SUB"))}
+    if not traced:
+        stats = {k: _np(v) for k, v in stats.items()}
+        stats["iterations"] = stats["iterations"].astype(int)
+        stats["substeps"] = stats["substeps"].astype(int)
+    counts = {name: sum(S[key] for S, _ in parts) for name, key in
+              (("repaired_steps", "n_fail"), ("rejected_chunks", "n_rej"), ("steps_run", "n_att"))}
+    if not traced:
+        counts = {k: int(_np(v)) for k, v in counts.items()}
+    if Y is None:  # only the final state
+        S_last, k_last = parts[-1]
+        Y = S_last["Y"][k_last : k_last + 1]
+    snap = {"t": np.zeros(0)}
+    if len(snaps):
+        if traced:
+            idx = jnp.argmin(jnp.abs(T[None, :] - jnp.asarray(snaps)[:, None]), axis=1)
+            fields = jax.vmap(lambda y, v: _point(case, tab, ell, y, v, num)[3])(Y[idx], V[idx])
+            snap = {"t": T[idx], **{k: fields[k] for k in FIELDS if k != "x"}, "x": fields["x"][0]}
+        else:
+            t_np = _np(T)
+            idx = [int(np.argmin(np.abs(t_np - s))) for s in snaps]
+            flds = [_point(case, tab, ell, jnp.asarray(Y[k]), _f64(float(_np(V[k]))), num)[3] for k in idx]
+            snap = {"t": t_np[idx]}
+            snap.update({k: jnp.stack([f[k] for f in flds]) for k in FIELDS if k != "x"})
+            snap["x"] = flds[0]["x"]
+    t_out = T if traced else _np(T)
+    v_out = V if traced else _np(V)
+    ell_out = ell if traced else float(_np(ell))
+    n = None if traced else int(t_out.size)
+    return TransientResult(
+        t=t_out, speed=v_out, **sc, **stats, snapshots=snap, states=Y, method=method, ell=ell_out, numerics=num,
+        kinematics=kin, **counts, n_points=n,
+    )
+
+
+def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, size):
+    """Re-run the ERROR_WINDOW steps around the largest change of μ with halved steps (from the stored state) on
+    the same compiled program: the window's refined nodes are given, every fine step of a coarse Euler step is
+    Euler, adaptivity off."""
+    t, mu, v = result.t, np.asarray(result.mu), result.speed
+    steps = t.size - 1
+    dmu = np.where(v[:-1] * v[1:] > 0, np.abs(np.diff(mu)), 0.0)
+    dmu[0] = 0.0
+    m = int(np.argmax(dmu))
+    a = max(0, min(m - (3 * ERROR_WINDOW) // 4, steps - ERROR_WINDOW))
+    b = min(steps, a + ERROR_WINDOW)
+    p = max(a - 1, 0)
+    ya, yp = jnp.asarray(result.states[a]), jnp.asarray(result.states[p])
+    _, ga, oa, _ = _point(case, tab, ell, ya, _f64(float(v[a])), num)
+    _, gp, _, _ = _point(case, tab, ell, yp, _f64(float(v[p])), num)
+    fine_t = refine_grid(t[a : b + 1], 2)
+    coarse_euler = np.asarray(result.theta[a + 1 : b + 1]) == 1.0
+    euler = np.repeat(coarse_euler, 2) if method != "euler" else np.ones(fine_t.size - 1, bool)
+    codes = np.concatenate([[0], 4 * euler.astype(int)])
+    nodes_w, codes_w = pad_nodes(fine_t, codes, size=len(nodes_p))
+    sc_a = {k: jnp.asarray(np.asarray(getattr(result, k))[a]) for k in SC_KEYS}
+    w = dict(ctrl, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf, s=np.inf, growth=np.inf, adapt=0.0,
+             dt_prev=float(t[a] - t[a - 1]) if a > 0 else 0.0, startup=0.0, restart=1.0 if a == 0 else 0.0,
+             limit=float(size))
+    w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}
+    S2 = _march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jnp.asarray(nodes_w), jnp.asarray(codes_w), w,
+                start(w, sc_a, codes_w), num=num, max_steps=size, progress=False)
+    S2 = jax.device_get(S2)
+    if int(S2["status"]) != DONE:
+        return None
+    k2 = int(S2["k"])
+    mu_fine = S2["SC"]["mu"][1 : k2 + 1]
+    t_fine = S2["T"][1 : k2 + 1]
+    mu_at = np.interp(t[a + 1 : b + 1], t_fine, mu_fine)  # (sub-steps of a failed fine step are extra nodes)
+    d = float(np.max(np.abs(mu_at - mu[a + 1 : b + 1])))
+    order = 1 if method == "euler" else 2
+    err = d * 2**order / (2**order - 1)
+    scale = float(np.max(np.abs(mu))) or 1.0
+    return dict(mu_abs=err, mu_rel=err / scale, mu_halving_diff=d, window=(float(t[a]), float(t[b])), order=order,
+                method=f"step halving on {b - a} steps around the fastest change of mu, Richardson 2^p/(2^p-1)")

@@ -1,0 +1,126 @@
+"""Results of a transient run: :class:`TransientResult` (time series, snapshots, statistics) and
+:class:`TransientState` (one state, for chaining runs)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import jax
+import numpy as np
+
+from ... import _config  # noqa: F401
+from ...line_contact.grid import Numerics
+
+
+# -- results --------------------------------------------------------------------------------------------------------
+@dataclass
+class TransientState:
+    """A solver state at one time: for chaining runs (``initial=``) and for inspection."""
+
+    t: float
+    speed: float
+    state: object  # y = [ln π (N), p_fluid/p_ref (N), u0/h_rms]
+    ell: float  # length scale of the (fixed) grid, m
+    numerics: Numerics
+
+
+@dataclass
+class TransientResult:
+    """Time series of a transient run (arrays over the time points ``t``, SI units), field snapshots, the time grid,
+    Newton statistics and the time-error estimate.
+
+    Scalars (``t`` and the rest, shape (n_t,)): ``speed, mu, mu_contact, mu_fluid, solid_load_ratio, contact_width,
+    contact_area_ratio, min_gap, central_gap, u0``; ``volume`` (fluid volume per unit length Σ ū dx, m²) and
+    ``boundary_outflow`` (net volume outflow through the two ends of the domain, m²/s). ``iterations`` (Newton
+    iterations of the step ending at each point; 0 at t = 0), ``residual`` (max-norm of the final scaled
+    residual), ``theta`` (θ of the step ending at each point; NaN for BDF2 steps and at t = 0), ``substeps``
+    (1, or the repair sub-step count of the planned step). ``snapshots``: dict with ``t`` (k,), ``x`` (N,) and the
+    fields ``gap, p_fluid, p_cont, shear_stress, contact_area`` (k, N). ``states`` (n_t, 2N+1) solver states.
+    ``error_estimate``: dict (``mu_abs``, ``mu_rel``, ``window``, ``order``, ``method``), or None.
+    """
+
+    t: np.ndarray
+    speed: np.ndarray
+    mu: object
+    mu_contact: object
+    mu_fluid: object
+    solid_load_ratio: object
+    contact_width: object
+    contact_area_ratio: object
+    min_gap: object
+    central_gap: object
+    u0: object
+    volume: object
+    boundary_outflow: object
+    iterations: np.ndarray
+    residual: np.ndarray
+    theta: np.ndarray
+    substeps: np.ndarray
+    snapshots: dict
+    states: object = field(repr=False, default=None)
+    error_estimate: dict | None = None
+    method: str = "cn"
+    ell: float = 0.0
+    numerics: Numerics = field(repr=False, default=None)
+    kinematics: object = field(repr=False, default=None)
+    case: object = field(repr=False, default=None)
+    wall_time: float = 0.0
+    repaired_steps: int = 0  # python engine: planned steps repaired by sub-steps; graph: failed Newton attempts
+    rejected_chunks: int = 0  # python engine: chunks re-run from a rejected step; graph: rejected step attempts
+    timings: dict = field(default_factory=dict)  # wall seconds of the phases: initial, march, assemble, error_check
+    steps_run: int = 0  # steps solved in all (including rejected and re-run ones and repairs)
+    n_points: object = None  # points of the run in the arrays (all of them outside jax.jit; see ``transient``)
+
+    @property
+    def time_grid(self) -> np.ndarray:
+        """The time nodes actually used (s), including repair sub-steps: pass as ``time_grid=`` to re-run."""
+        return self.t
+
+    @property
+    def dt(self) -> np.ndarray:
+        return np.diff(self.t)
+
+    @property
+    def steps(self) -> int:
+        return int(self.t.size - 1)
+
+    @property
+    def newton_iterations(self) -> int:
+        """Total Newton iterations of the run."""
+        return int(np.sum(self.iterations))
+
+    @property
+    def time_error(self) -> float | None:
+        """Estimated max-norm time error of μ relative to max|μ| (None without an error check)."""
+        return None if self.error_estimate is None else self.error_estimate["mu_rel"]
+
+    def state_at(self, k: int) -> TransientState:
+        return TransientState(t=float(self.t[k]), speed=float(self.speed[k]), state=self.states[k], ell=self.ell,
+                              numerics=self.numerics)
+
+    @property
+    def final(self) -> TransientState:
+        """The state at the end of the run (pass as ``initial=`` to chain runs)."""
+        return self.state_at(-1)
+
+
+# results pass through jax.jit / jax.vmap (engine "graph"): every field is a child except the method and numerics
+_META = ("method", "numerics")
+_CHILDREN = tuple(f.name for f in dataclasses.fields(TransientResult) if f.name not in _META)
+
+
+def _flatten(r):
+    return tuple(getattr(r, k) for k in _CHILDREN), tuple(getattr(r, k) for k in _META)
+
+
+def _unflatten(meta, children):
+    r = object.__new__(TransientResult)
+    for k, v in zip(_CHILDREN, children):
+        object.__setattr__(r, k, v)
+    for k, v in zip(_META, meta):
+        object.__setattr__(r, k, v)
+    return r
+
+
+jax.tree_util.register_pytree_node(TransientResult, _flatten, _unflatten)

@@ -1,0 +1,157 @@
+"""The θ-scheme of one time step (Crank–Nicolson, implicit Euler, variable-step BDF2): the model of a fixed grid,
+one implicit step, the per-step observables and coefficients, and the jitted chunk of steps (``lax.scan``)."""
+
+from __future__ import annotations
+
+from functools import partial
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ... import _config  # noqa: F401
+from ...friction import FIELDS, SCALARS, observables
+from ...line_contact.elasticity import influence_matrix, unit_elastic_operators
+from ...line_contact.grid import make_grid
+from ...line_contact.model import Model, Transient
+from ...tabulate import CaseTables
+from ..steady import solve_state
+from ._grid import STARTUP_STEPS
+
+
+# -- the jitted pieces ----------------------------------------------------------------------------------------------
+def _model(case, tab, ell, num) -> Model:
+    grid = make_grid(ell, num)
+    if num.linear_solver == "elastic":  # the operators depend on x/ℓ only (constants of the compiled step)
+        ops = unit_elastic_operators(num)
+        return Model(ct=CaseTables(tab, case), grid=grid, M=ops.M, num=num, ops=ops)
+    return Model(ct=CaseTables(tab, case), grid=grid, M=influence_matrix(grid), num=num)
+
+
+def _step_solve(model, v, tr, guess):
+    """One implicit step: y* with F(y*; model, v, tr) = 0, and the status as floats [converged, iterations,
+    residual]. Differentiated implicitly (:func:`ehl_jax.solvers.newton.newton_solve`: the tangent system is
+    solved with the same Schur factorisation as the Newton steps; reverse mode transposes it)."""
+    y, st = solve_state(model, v, jax.lax.stop_gradient(guess), tr)
+    return y, jnp.stack([st.converged.astype(y.dtype), st.iterations.astype(y.dtype), st.residual])
+
+
+def _boundary(model: Model, F, v):
+    from ...line_contact.reynolds import face_fluxes
+
+    J, _ = face_fluxes(F["p_fluid"], F["gap"], F["S"], F["K"], v, model.grid, model.ct.case.viscosity,
+                       model.num.couette)
+    return J[-1] - J[0]
+
+
+def _point_values(model: Model, y, v):
+    """Observables (scalars), fluid volume, boundary outflow, gap and net outflow of a state."""
+    F = model.fields(y)
+    out, _ = model.outflow(F, v)
+    obs = observables(model, y, v)
+    sc = {k: obs[k] for k in SCALARS}
+    sc["volume"] = jnp.sum(F["gap"] * model.grid.dx)
+    sc["boundary_outflow"] = _boundary(model, F, v)
+    return sc, F["gap"], out
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _point(case, tab, ell, y, v, num):
+    model = _model(case, tab, ell, num)
+    sc, gap, out = _point_values(model, y, v)
+    obs = observables(model, y, v)
+    return sc, gap, out, {k: obs[k] for k in FIELDS}
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _dry_guess(case, tab, ell, num):
+    return _model(case, tab, ell, num).dry_guess()
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _film_state(case, tab, ell, h0, num):
+    """ū = h0 + x²/(2R) (undeformed cylinder), no fluid pressure, u0 = h0."""
+    model = _model(case, tab, ell, num)
+    g = h0 + model.grid.x**2 / (2.0 * case.radius)
+    lp = model.ct.tab.log_pi_of_s_fn(g / case.h_rms)
+    return jnp.concatenate([lp, jnp.zeros(num.n_cells), (h0 / case.h_rms)[None]])
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _remap(case, tab, ell, y_old, ell_old, num):
+    model = _model(case, tab, ell, num)
+    old = Model(ct=model.ct, grid=make_grid(ell_old, num), M=jnp.zeros((0, 0)), num=num)
+    return model.remap(y_old, old)
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _chunk(case, tab, ell, carry, xs, num):
+    """``lax.scan`` over one chunk of steps. carry = (y, ū, ū_prev, outflow, y_prev, failed); xs per step:
+    dt_eff, c1, c2, θ, v, w_ex, active (see :func:`_plan`). A failed (or inactive) step leaves the carry as it
+    is and, once failed, every later step of the chunk is skipped."""
+    model = _model(case, tab, ell, num)
+    def do(carry, x):
+        y, g, g_prev, o, y_prev, failed = carry
+        tr = Transient(gap_prev=x["c1"] * g + x["c2"] * g_prev, out_prev=o, dt=x["dt_eff"], theta=x["theta"])
+        guess = y + x["w_ex"] * (y - y_prev)
+        y1, st = _step_solve(model, x["v"], tr, guess)
+        # an extrapolated guess can overshoot a moving front (a film invading a closed contact): then the last state
+        y1, st = jax.lax.cond((st[0] > 0.5) | (x["w_ex"] == 0.0), lambda: (y1, st),
+                              lambda: _step_solve(model, x["v"], tr, y))
+        sc, g1, o1 = _point_values(model, y1, x["v"])
+        res = model.block_norms(model.residual(y1, x["v"], tr), y1)
+        ok = st[0] > 0.5
+        new = (y1, g1, g, o1, y, failed)
+        carry = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, carry)
+        carry = carry[:5] + (~ok,)
+        return carry, (y1, st, res, sc, g1, o1)
+
+    def skip(carry, x):
+        y = carry[0]
+        sc = {k: jnp.zeros((), y.dtype) for k in (*SCALARS, "volume", "boundary_outflow")}
+        st = jnp.array([0.0, 0.0, jnp.inf])
+        return carry, (y, st, jnp.full(3, jnp.inf), sc, carry[1], carry[3])
+
+    def body(carry, x):
+        run = (x["active"] > 0.5) & (~carry[5])
+        return jax.lax.cond(run, do, skip, carry, x)
+
+    return jax.lax.scan(jax.checkpoint(body), carry, xs)
+
+
+
+# -- planning the steps ---------------------------------------------------------------------------------------------
+def _coefficients(method, theta, dts, dt_prev, restart, startup):
+    """Per-step dt_eff, c1, c2, θ, w_ex for ``dts`` (numpy), given the step before them and restart flags
+    (a step that starts at a breakpoint). ``startup`` counts implicit-Euler steps still due (CN/BDF2)."""
+    n = dts.size
+    dt_eff, c1, c2, th, wex = np.empty(n), np.ones(n), np.zeros(n), np.empty(n), np.empty(n)
+    todo = startup
+    for i in range(n):
+        dt = dts[i]
+        prev = dt_prev if i == 0 else dts[i - 1]
+        if restart[i]:
+            todo = STARTUP_STEPS if method == "cn" else 1
+        euler = todo > 0 or method == "euler"
+        if method == "bdf2" and not euler and prev > 0:
+            w = dt / prev
+            a = (1 + 2 * w) / (1 + w)
+            c1[i], c2[i] = (1 + w) / a, -(w * w / (1 + w)) / a
+            dt_eff[i], th[i] = dt / a, 1.0
+        else:
+            dt_eff[i] = dt
+            th[i] = 1.0 if euler else theta
+        wex[i] = 0.0 if (restart[i] or prev <= 0) else min(dt / prev, 2.0)
+        todo = max(todo - 1, 0)
+    return dt_eff, c1, c2, th, wex, todo
+
+
+def _xs(dt_eff, c1, c2, th, v, wex, K):
+    n = dt_eff.size
+    pad = K - n
+
+    def p(a, fill):
+        return jnp.asarray(np.concatenate([np.asarray(a, dtype=float), np.full(pad, fill)]))
+
+    return dict(dt_eff=p(dt_eff, 1.0), c1=p(c1, 1.0), c2=p(c2, 0.0), theta=p(th, 1.0), v=p(v, 0.0),
+                w_ex=p(wex, 0.0), active=p(np.ones(n), 0.0))

@@ -1,0 +1,97 @@
+"""The compiled transient march (``engine="graph"``, the default): the same answers as the Python driver,
+``jax.jit`` and ``jax.vmap`` of :func:`ehl_jax.transient`, and loud failures.
+
+(Reverse-mode gradients through the compiled march against central differences: ``test_transient.py``,
+``test_gradient_of_mean_friction_matches_finite_differences``, which runs on the default engine.)
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import ehl_jax as ej
+from ehl_jax.errors import ParameterError
+from ehl_jax.kinematics import Constant, Sinus
+from ehl_jax.solvers.transient import transient
+
+NUM = ej.Numerics(n_cells=80)
+DEFAULT = ej.Case.preset("default")
+KIN = Sinus(1.0, 1.0)
+
+
+def _trapz(r):
+    return float(np.trapezoid(np.asarray(r.mu), np.asarray(r.t)))
+
+
+def test_graph_engine_matches_python_engine():
+    """Seed Fig. 9 (h_rms = 1 µm) from the rough-Hertz start through the first speed maximum: both engines take
+    their own steps; each estimates its time error at a few 0.1 % of max μ, and they agree to within that."""
+    T = 0.3
+    py = transient(DEFAULT, KIN, T, numerics=NUM, engine="python")
+    gr = transient(DEFAULT, KIN, T, numerics=NUM, engine="graph")
+    assert py.time_error < 5e-3 and gr.time_error < 5e-3, (py.time_error, gr.time_error)
+    scale = float(np.max(np.abs(np.asarray(py.mu))))
+    assert _trapz(gr) == pytest.approx(_trapz(py), rel=1e-3)
+    assert float(np.max(gr.mu)) == pytest.approx(scale, rel=5e-3)  # the start-up spike
+    assert abs(float(gr.mu[-1]) - float(py.mu[-1])) < 5e-3 * scale
+    assert float(np.min(gr.min_gap)) == pytest.approx(float(np.min(py.min_gap)), rel=1e-2)
+    assert gr.t[0] == 0.0 and gr.t[-1] == T and np.all(np.diff(gr.t) > 0)
+    assert np.all(np.asarray(gr.residual[1:]) <= NUM.tol) and gr.iterations[0] == 0
+    assert gr.n_points == gr.t.size and 0.5 < gr.steps / py.steps < 2.0
+
+
+def test_jit_and_vmap_of_transient_match_the_concrete_runs():
+    """``jax.jit(jax.vmap(...))`` over the boundary shear stress τ1: each member equals its concrete run; past
+    ``n_points`` the arrays repeat the last point (t = t_end), so time integrals are unchanged. τ1 only scales the
+    contact friction (the mechanics do not depend on it): μ_contact ∝ τ1, the gaps and μ_fluid unchanged."""
+    T = 0.05
+    taus = (1e6, 3e6)
+    refs = [transient(DEFAULT.replace(tau_contact=t), KIN, T, numerics=NUM, error_check=False) for t in taus]
+    tabs = ej.tables(DEFAULT)
+    run = jax.jit(jax.vmap(lambda tau: transient(DEFAULT.replace(tau_contact=tau), KIN, T, numerics=NUM,
+                                                 tables=tabs, max_steps=512)))
+    b = run(jnp.asarray(taus))
+    assert b.mu.shape[0] == 2 and b.mu.shape[1] >= 512
+    for i, ref in enumerate(refs):
+        n = int(b.n_points[i])
+        assert n == ref.t.size
+        np.testing.assert_allclose(np.asarray(b.t[i, :n]), ref.t, rtol=1e-12)
+        np.testing.assert_allclose(np.asarray(b.mu[i, :n]), np.asarray(ref.mu), rtol=1e-8, atol=1e-12)
+        assert np.all(np.asarray(b.t[i, n:]) == T) and np.all(np.asarray(b.mu[i, n:]) == np.asarray(b.mu[i, n - 1]))
+        assert float(jnp.trapezoid(b.mu[i], b.t[i])) == pytest.approx(_trapz(ref), rel=1e-10)
+    # (the adaptive steps differ between the members: compare at t_end, a node of both, to their time error)
+    a, b3 = refs
+    assert float(b3.min_gap[-1]) == pytest.approx(float(a.min_gap[-1]), rel=1e-3)
+    assert float(b3.mu_contact[-1]) == pytest.approx(3.0 * float(a.mu_contact[-1]), rel=1e-3)
+    assert float(b3.mu_fluid[-1]) == pytest.approx(float(a.mu_fluid[-1]), rel=1e-3)
+
+
+def test_graph_engine_bad_input_and_limits_are_loud():
+    with pytest.raises(ParameterError, match="max_steps"):
+        transient(DEFAULT, KIN, 0.05, numerics=NUM, max_steps=20, error_check=False)
+    with pytest.raises(ParameterError, match="engine"):
+        transient(DEFAULT, KIN, 0.05, numerics=NUM, engine="fortran")
+    with pytest.raises(ParameterError, match="tables"):  # inside jax.jit the tables must be given
+        jax.jit(lambda c: transient(c, KIN, 0.05, numerics=NUM).mu)(DEFAULT)
+    with pytest.raises(ParameterError, match="engine"):  # the python engine cannot run inside jax.jit
+        jax.jit(lambda c: transient(c, KIN, 0.05, numerics=NUM, tables=ej.tables(DEFAULT), engine="python").mu)(
+            DEFAULT)
+
+
+def test_graph_step_that_cannot_converge_is_reported():
+    """One Newton iteration per attempt cannot reach the squeeze-film pressure from a pressure-free film (the load
+    balance is algebraic): every sub-step fails, and ConvergenceError names the time, the speed and the residuals
+    (never NaN output, never a partial result)."""
+    rigid = ej.Case(radius=0.01, load=100.0, youngs_modulus=1e12, poisson_ratio=0.0, viscosity=0.1,
+                    tau_contact=0.0, h_rms=1e-9)
+    with pytest.raises(ej.ConvergenceError) as e:
+        transient(rigid, Constant(0.0), 0.02, initial=2e-6, numerics=ej.Numerics(n_cells=80, max_iter=1),
+                  error_check=False)
+    msg = str(e.value)
+    assert "t = " in msg and "v = " in msg and "residuals" in msg and "engine 'graph'" in msg
+    info = e.value.info
+    assert 0 < info["time"] <= 0.02 and info["speed"] == 0.0 and len(info["residuals"]) == 3
+    assert np.all(np.isfinite(info["residuals"]))
