@@ -28,6 +28,8 @@ import jax.numpy as jnp
 from . import _config
 
 _MEMO: dict = {}
+#: keys of the programs exported (traced and serialised) by this process
+EXPORTED: list = []
 
 
 @functools.cache
@@ -129,6 +131,7 @@ def _export(fn, treedef, specs, statics, key):
     except Exception:  # noqa: BLE001 - e.g. a host callback: not exportable
         return None
     entry = (exp, box[0])
+    EXPORTED.append(key)
     folder = _folder()
     if folder is not None:
         try:

@@ -1,5 +1,5 @@
-"""Exported programs (ehl_jax._programs): a fresh process runs the Stribeck march from its serialised export, with
-the same numbers as the jitted march; a damaged entry is rebuilt."""
+"""Exported programs (ehl_jax._programs): a fresh process runs a solver program from its serialised export; the
+exported Stribeck march gives the jitted march's numbers; a damaged entry is rebuilt."""
 
 from __future__ import annotations
 
@@ -9,39 +9,58 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
+
+from ehl_jax import _programs
 
 SCRIPT = r"""
-import json, sys, time
-import numpy as np
-import ehl_jax as ej
+import json
+import jax.numpy as jnp
 from ehl_jax import _programs
-c = ej.Case.preset("default")
-t0 = time.perf_counter()
-r = ej.stribeck(c, np.geomspace(1e-4, 1.0, 6), numerics=ej.Numerics(n_cells=80))
-print(json.dumps(dict(mu=np.asarray(r.mu).tolist(), seconds=time.perf_counter() - t0,
-                      memo=len(_programs._MEMO))))
+
+@_programs.exported(static_argnames=("n",))
+def poly(x, c, n):
+    return {"y": sum(c[k] * x**k for k in range(n)), "dy": sum(k * c[k] * x ** (k - 1) for k in range(1, n))}
+
+out = poly(jnp.linspace(0.0, 1.0, 5), jnp.arange(1.0, 5.0), n=4)
+print(json.dumps(dict(y=out["y"].tolist(), dy=out["dy"].tolist(), memo=len(_programs._MEMO),
+                      exported=sorted(_programs.EXPORTED))))
 """
 
 
 def _run(env):
-    p = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True, text=True, timeout=900)
+    p = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True, text=True, timeout=300)
     assert p.returncode == 0, p.stderr[-3000:]
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-def test_exported_programs_are_reused_by_a_fresh_process_with_the_same_numbers(tmp_path):
+def test_a_fresh_process_reuses_the_export_and_a_damaged_entry_is_rebuilt(tmp_path):
     env = dict(os.environ, EHL_JAX_CACHE=str(tmp_path), EHL_JAX_EXPORT="1")
+    x = np.linspace(0.0, 1.0, 5)
     first = _run(env)
+    np.testing.assert_allclose(first["y"], 1 + 2 * x + 3 * x**2 + 4 * x**3, rtol=1e-15)
+    np.testing.assert_allclose(first["dy"], 2 + 6 * x + 12 * x**2, rtol=1e-15)
     files = sorted((tmp_path / "programs").glob("*.pkl"))
-    assert len(files) >= 1 and first["memo"] >= 1  # the march (and its start on grids of >= 160 cells)
+    assert len(files) == 1 and len(first["exported"]) == 1  # exported (traced) in the first process
     second = _run(env)
-    assert second["memo"] == first["memo"]
-    np.testing.assert_allclose(second["mu"], first["mu"], rtol=1e-12)
-    import ehl_jax as ej  # this process runs the jitted march (EHL_JAX_EXPORT=0, tests/conftest.py)
-
-    plain = ej.stribeck(ej.Case.preset("default"), np.geomspace(1e-4, 1.0, 6), numerics=ej.Numerics(n_cells=80))
-    np.testing.assert_allclose(np.asarray(plain.mu), first["mu"], rtol=1e-10)
-    files[0].write_bytes(b"not a program")  # a damaged entry is rebuilt, not an error
+    assert second["exported"] == [] and second["memo"] == 1  # loaded, not traced
+    assert second["y"] == first["y"] and second["dy"] == first["dy"]
+    files[0].write_bytes(b"not a program")
     third = _run(env)
-    np.testing.assert_allclose(third["mu"], first["mu"], rtol=1e-12)
+    assert len(third["exported"]) == 1 and third["y"] == first["y"]
     assert files[0].stat().st_size > 100
+
+
+@pytest.mark.slow  # two compiles of the march (exported and jitted), ~70 s
+def test_exported_stribeck_march_gives_the_jitted_numbers(monkeypatch, tmp_path):
+    import ehl_jax as ej
+
+    case, speeds, num = ej.Case.preset("default"), np.geomspace(1e-4, 1.0, 6), ej.Numerics(n_cells=80)
+    plain = ej.stribeck(case, speeds, numerics=num)  # EHL_JAX_EXPORT=0 (tests/conftest.py): the jitted march
+    monkeypatch.setenv("EHL_JAX_EXPORT", "1")
+    monkeypatch.setenv("EHL_JAX_CACHE", str(tmp_path))
+    n0 = len(_programs.EXPORTED)
+    exp = ej.stribeck(case, speeds, numerics=num)
+    assert len(_programs.EXPORTED) > n0  # the march ran from its export
+    np.testing.assert_allclose(np.asarray(exp.mu), np.asarray(plain.mu), rtol=1e-10)
+    np.testing.assert_allclose(np.asarray(exp.min_gap), np.asarray(plain.min_gap), rtol=1e-10)

@@ -559,6 +559,24 @@ def test_euler_and_bdf2_agree_with_crank_nicolson():
     assert set(np.unique(th[1:])) <= {0.6, 1.0} and np.any(th == 0.6)
 
 
+def test_graph_engine_matches_python_engine():
+    """Seed Fig. 9 (h_rms = 1 µm) from the rough-Hertz start through the first speed maximum: both engines take
+    their own steps; each estimates its time error at a few 0.1 % of max μ, and they agree to within that."""
+    T = 0.3
+    py = transient(DEFAULT, Sinus(1.0, 1.0), T, numerics=NUM, engine="python")
+    gr = transient(DEFAULT, Sinus(1.0, 1.0), T, numerics=NUM, engine="graph")
+    assert py.time_error < 5e-3 and gr.time_error < 5e-3, (py.time_error, gr.time_error)
+    scale = float(np.max(np.abs(np.asarray(py.mu))))
+    assert float(np.trapezoid(np.asarray(gr.mu), gr.t)) == pytest.approx(float(np.trapezoid(np.asarray(py.mu), py.t)), rel=1e-3)
+    assert float(np.max(gr.mu)) == pytest.approx(scale, rel=5e-3)  # the start-up spike
+    assert abs(float(gr.mu[-1]) - float(py.mu[-1])) < 5e-3 * scale
+    assert float(np.min(gr.min_gap)) == pytest.approx(float(np.min(py.min_gap)), rel=1e-2)
+    assert gr.t[0] == 0.0 and gr.t[-1] == T and np.all(np.diff(gr.t) > 0)
+    assert np.all(np.asarray(gr.residual[1:]) <= NUM.tol) and gr.iterations[0] == 0
+    assert gr.n_points == gr.t.size and 0.5 < gr.steps / py.steps < 2.0
+
+
+@pytest.mark.slow  # the Python engine's repair path (the default engine's: test_transient_graph.py)
 def test_failed_step_is_repaired_or_reported(monkeypatch):
     """A step whose Newton solve fails is re-solved with sub-steps; if those fail, ConvergenceError names the time,
     the speed and the residuals (never NaN output). Newton failure is simulated above a speed."""

@@ -1,8 +1,9 @@
-"""The compiled transient march (``engine="graph"``, the default): the same answers as the Python driver,
-``jax.jit`` and ``jax.vmap`` of :func:`ehl_jax.transient`, and loud failures.
+"""The compiled transient march (``engine="graph"``, the default): ``jax.jit`` and ``jax.vmap`` of
+:func:`ehl_jax.transient`, and loud failures.
 
-(Reverse-mode gradients through the compiled march against central differences: ``test_transient.py``,
-``test_gradient_of_mean_friction_matches_finite_differences``, which runs on the default engine.)
+(In ``test_transient.py``, which runs on the default engine: the same answers as the Python driver,
+``test_graph_engine_matches_python_engine``, and reverse-mode gradients through the compiled march against central
+differences, ``test_gradient_of_mean_friction_matches_finite_differences``.)
 """
 
 from __future__ import annotations
@@ -25,22 +26,6 @@ KIN = Sinus(1.0, 1.0)
 def _trapz(r):
     return float(np.trapezoid(np.asarray(r.mu), np.asarray(r.t)))
 
-
-def test_graph_engine_matches_python_engine():
-    """Seed Fig. 9 (h_rms = 1 µm) from the rough-Hertz start through the first speed maximum: both engines take
-    their own steps; each estimates its time error at a few 0.1 % of max μ, and they agree to within that."""
-    T = 0.3
-    py = transient(DEFAULT, KIN, T, numerics=NUM, engine="python")
-    gr = transient(DEFAULT, KIN, T, numerics=NUM, engine="graph")
-    assert py.time_error < 5e-3 and gr.time_error < 5e-3, (py.time_error, gr.time_error)
-    scale = float(np.max(np.abs(np.asarray(py.mu))))
-    assert _trapz(gr) == pytest.approx(_trapz(py), rel=1e-3)
-    assert float(np.max(gr.mu)) == pytest.approx(scale, rel=5e-3)  # the start-up spike
-    assert abs(float(gr.mu[-1]) - float(py.mu[-1])) < 5e-3 * scale
-    assert float(np.min(gr.min_gap)) == pytest.approx(float(np.min(py.min_gap)), rel=1e-2)
-    assert gr.t[0] == 0.0 and gr.t[-1] == T and np.all(np.diff(gr.t) > 0)
-    assert np.all(np.asarray(gr.residual[1:]) <= NUM.tol) and gr.iterations[0] == 0
-    assert gr.n_points == gr.t.size and 0.5 < gr.steps / py.steps < 2.0
 
 
 def test_jit_and_vmap_of_transient_match_the_concrete_runs():

@@ -14,7 +14,7 @@ is attempted again from the last state), and then
 * **is accepted**: the state, the observables and the step's scheme coefficients are written to buffers of
   ``max_steps + 1`` entries, and the next step may grow to min(GROWTH, C_TARGET/r) times this one.
 
-Everything is traced once per (numerics, buffer size, progress bar or not) and kinematics form (every built-in
+Everything is traced once per (numerics, buffer size) and kinematics form (every built-in
 kinematics has one canonical form, :func:`~ehl_jax.kinematics.canonical`; a user function has its own): every case,
 method, θ, speed history of that type and length of run shares the program. ``jax.jit`` and ``jax.vmap`` of
 :func:`~ehl_jax.transient` run this engine (a batch of cases marches until its slowest member is done).
@@ -87,7 +87,7 @@ def _scheme_coefficients(bdf2, theta, dt, prev, euler):
     return jnp.where(bdf, dt / a, dt), c1, c2, th, bdf
 
 
-def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *, num, max_steps, progress):
+def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *, num, max_steps):
     """The compiled march. ``carry0`` = (y, ū, ū_prev, outflow, y_prev) at t = 0; ``sc0`` its scalars; ``nodes``
     (n,) node times padded with +inf past t_end = ``ctrl["t_end"]``, ``codes`` (n,) 1 breakpoint, 2 jump, 0 other,
     plus 4 where the step ending at the node must be implicit Euler;
@@ -95,7 +95,7 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
     after a breakpoint or a failed step), t0 (start time), v0 (speed at t0), t_end, dt0, dt_max, dt_min, v_ref,
     s (dt_scale), growth (largest step ratio), adapt (1.0: adaptivity on), gap_floor, mu_ref (floor of the μ scale),
     limit (accepted steps of this call at most), dt_prev (the step before t0, 0 if none), startup (implicit-Euler steps due), restart (1.0: the first step
-    restarts the scheme). ``resume`` (:data:`RESUME_KEYS`, float64 scalars; :func:`start` or :func:`resume_of`) is
+    restarts the scheme), progress (1.0: report the time to :data:`PROGRESS`). ``resume`` (:data:`RESUME_KEYS`, float64 scalars; :func:`start` or :func:`resume_of`) is
     the step control's state at t0: a run longer than ``max_steps`` accepted steps is a sequence of calls, each
     starting where the last one stopped with status FULL (one compile serves every length of run). With s = dt_max = growth = inf and adapt = 0 every step is a step between given nodes."""
     model = _model(case, tab, ell, num)
@@ -220,8 +220,9 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         full = (accept & (k1 >= jnp.minimum(M, ctrl["limit"])) & ~done) | (S["n_att"] + 1 >= 8 * M)
         new["status"] = jnp.where(too_small, FAILED, jnp.where(accept & done, DONE,
                                                                 jnp.where(full, FULL, RUNNING))).astype(jnp.int32)
-        if progress:
-            jax.debug.callback(_report_progress, new["t"], ordered=False)
+        # progress bar (ctrl["progress"] = 1): a host callback, switched at run time so that one program serves both
+        jax.lax.cond(ctrl["progress"] > 0.5, lambda t: jax.debug.callback(_report_progress, t, ordered=False),
+                     lambda t: None, new["t"])
         return new
 
     S = jax.lax.while_loop(lambda S: S["status"] == RUNNING, body, S)
@@ -239,19 +240,17 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
     return S
 
 
-@partial(jax.custom_vjp, nondiff_argnums=(10, 11, 12))
-def _march_diff(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps, progress):
-    return _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps,
-                  progress=progress)
+@partial(jax.custom_vjp, nondiff_argnums=(10, 11))
+def _march_diff(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps):
+    return _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps)
 
 
-def _march_fwd(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps, progress):
-    S = _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps,
-               progress=progress)
+def _march_fwd(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps):
+    S = _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps)
     return S, (case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, S)
 
 
-def _march_bwd(num, max_steps, progress, resid, cot):
+def _march_bwd(num, max_steps, resid, cot):
     case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, S = resid
     M, k = max_steps, S["k"]
     sym = jax.custom_derivatives.SymbolicZero
@@ -295,7 +294,7 @@ def _march_bwd(num, max_steps, progress, resid, cot):
 
 _march_diff.defvjp(_march_fwd, _march_bwd)
 
-_march = jax.jit(_march_impl, static_argnames=("num", "max_steps", "progress"))
+_march = jax.jit(_march_impl, static_argnames=("num", "max_steps"))
 
 
 RESUME_KEYS = ("t", "j", "dt_try", "dt_prev", "t_bp", "startup", "restart", "at_jump", "streak", "fail_ref",

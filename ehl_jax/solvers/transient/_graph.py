@@ -184,6 +184,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
         progress = concrete and sys.stderr.isatty()
     bar = _progress_bar(t_end) if progress else None
     PROGRESS["bar"] = bar
+    ctrl["progress"] = jnp.asarray(1.0 if (progress and not traced) else 0.0, jnp.float64)
     carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p)
     kin_g = canonical(kin)  # one compiled program for every kinematics of the canonical form
     nodes_j, codes_j = jnp.asarray(nodes_p), jnp.asarray(codes_p)
@@ -191,8 +192,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     t_init = _time.perf_counter()
     try:
         while True:
-            S = _march_diff(case, tab, ell, carry, sc_k, kin_g, nodes_j, codes_j, ctrl, resume, num, int(size),
-                            bool(progress))
+            S = _march_diff(case, tab, ell, carry, sc_k, kin_g, nodes_j, codes_j, ctrl, resume, num, int(size))
             if traced:
                 break
             status, k = int(_np(S["status"])), int(_np(S["k"]))
@@ -324,12 +324,12 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
     codes = np.concatenate([[0], 4 * euler.astype(int)])
     nodes_w, codes_w = pad_nodes(fine_t, codes, size=len(nodes_p))
     sc_a = {k: jnp.asarray(np.asarray(getattr(result, k))[a]) for k in SC_KEYS}
-    w = dict(ctrl, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf, s=np.inf, growth=np.inf, adapt=0.0,
+    w = dict(ctrl, progress=0.0, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf, s=np.inf, growth=np.inf, adapt=0.0,
              dt_prev=float(t[a] - t[a - 1]) if a > 0 else 0.0, startup=0.0, restart=1.0 if a == 0 else 0.0,
              limit=float(size))
     w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}
     S2 = _march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jnp.asarray(nodes_w), jnp.asarray(codes_w), w,
-                start(w, sc_a, codes_w), num=num, max_steps=size, progress=False)
+                start(w, sc_a, codes_w), num=num, max_steps=size)
     S2 = jax.device_get(S2)
     if int(S2["status"]) != DONE:
         return None
