@@ -104,7 +104,7 @@ def _one_blas_thread(vals):
 
     if any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(vals)):
         return contextlib.nullcontext()
-    from ..solvers.transient import single_thread_blas
+    from ..solvers._blas import single_thread_blas
 
     return single_thread_blas()
 

@@ -568,7 +568,7 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
             obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
         obs = eqx.error_if(obs, ~jnp.all(st.converged), "ehl_jax.stribeck: a steady Newton solve did not converge")
     else:
-        from .transient import single_thread_blas  # small dense LUs: threads only spin (see there)
+        from ._blas import single_thread_blas  # small dense LUs: threads only spin (see there)
 
         with single_thread_blas():
             obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
@@ -657,7 +657,7 @@ def steady(case, speed, numerics: Numerics | None = None, tables=None, initial: 
             return stribeck(case, np.zeros(1), num, tables)[0]
         _warn_validity(case)
         tab = tables if tables is not None else table_for(case)
-        from .transient import single_thread_blas
+        from ._blas import single_thread_blas
 
         with single_thread_blas():
             fixed = _descent(_anonymous(case), tab, num, v)

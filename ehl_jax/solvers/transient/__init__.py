@@ -55,7 +55,7 @@ reverse mode through the plain scan (e.g. inside a user's own ``jax.vjp`` of :fu
 Kinematics parameters are not differentiable (the speeds enter the scan as data).
 """
 
-from ._blas import single_thread_blas
+from .._blas import single_thread_blas
 from ._driver import ENGINES, transient
 from ._grid import (
     GROWTH,

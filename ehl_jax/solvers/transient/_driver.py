@@ -20,14 +20,12 @@ from ...friction import FIELDS
 from ...kinematics import as_kinematics
 from ...line_contact.grid import Numerics, length_scale
 from ...tabulate import CaseTables, table_for
-from ..steady import SteadyState, _anonymous, _warn_validity
-from ._adjoint import _chunk_diff
-from ._blas import single_thread_blas
+from .._blas import single_thread_blas
+from ..steady import _anonymous, _warn_validity
 from ._grid import (
     C_GAP,
     C_MU,
     CHUNK,
-    DT_DRY,
     ERROR_WINDOW,
     GAP_FLOOR,
     GROWTH,
@@ -45,17 +43,22 @@ from ._grid import (
     _speed_range,
     refine_grid,
     speeds_at,
-    time_grid,
 )
 from ._results import TransientResult, TransientState
 from ._scheme import (
     _chunk,
     _coefficients,
-    _dry_guess,
-    _film_state,
     _point,
-    _remap,
     _xs,
+)
+from ._start import (
+    _chunk_fn,
+    _film_length_scale,
+    _has_tracers,
+    _initial_state,
+    _node_codes,
+    _nodes,
+    _progress_bar,
 )
 
 
@@ -90,22 +93,6 @@ def _is_jit_traced(tree) -> bool:
             except Exception:  # noqa: BLE001
                 return True
     return False
-
-
-def _has_tracers(tree) -> bool:
-    return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
-
-
-def _chunk_fn(tree):
-    """The chunk runner for the differentiation mode of ``tree``: forward mode (``jax.jvp``/``jacfwd``: JVP
-    tracers) differentiates each step's custom JVP; reverse mode (``jax.grad``/``vjp``) uses the discrete adjoint
-    :func:`_chunk_diff`; no tracers: the plain :func:`_chunk`."""
-    leaves = [x for x in jax.tree_util.tree_leaves(tree) if isinstance(x, jax.core.Tracer)]
-    if not leaves:
-        return _chunk
-    if any(type(x).__name__ == "JVPTracer" for x in leaves):
-        return _chunk
-    return _chunk_diff
 
 
 class _Runner:
@@ -497,98 +484,6 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     result.case = case if name == "" else dataclasses.replace(case, name=name)
     result.wall_time = _time.perf_counter() - wall0
     return result
-
-
-def _progress_bar(t_end):
-    from tqdm.auto import tqdm
-
-    return tqdm(total=t_end, unit="s", desc="transient (simulated time)", leave=False,
-                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.4g}/{total:.4g} s [{elapsed}<{remaining}]")
-
-
-def _nodes(case, kin, t_end, snaps, grid_in, adapt, dt_scale, dt_max, dt_min, v_ref, h_start):
-    """The time nodes of the run (the a-priori grid, or the given ``time_grid`` with the snapshot times added) and
-    whether adaptivity stays on (off for a given grid)."""
-    if grid_in is not None:
-        tg = np.array(grid_in, dtype=float)
-        if tg.ndim != 1 or tg.size < 2 or tg[0] != 0.0 or np.any(np.diff(tg) <= 0) or not np.all(np.isfinite(tg)):
-            raise ParameterError("time_grid", f"array of {tg.size} times", "s",
-                                 "a strictly increasing 1-D array starting at 0")
-        if not np.isclose(tg[-1], t_end, rtol=1e-12, atol=0):
-            raise ParameterError("time_grid", f"ending at {tg[-1]:g}", "s", f"ending at t_end = {t_end:g}")
-        tg[-1] = t_end
-        missing = [s for s in snaps if not np.any(np.isclose(tg, s, rtol=0, atol=1e-12 * t_end))]
-        if missing:
-            tg = np.unique(np.concatenate([tg, missing]))
-        return tg, False
-    tg = time_grid(case, kin, t_end, dt_scale=dt_scale, dt_max=dt_max, dt_min=dt_min, v_ref=v_ref, nodes=snaps,
-                   h_start=h_start)
-    return tg, adapt
-
-
-def _node_codes(kin, t_end, tg) -> np.ndarray:
-    """Code of each node: 1 breakpoint (the step from it restarts the scheme), 2 jump of v (also exempt from the
-    adaptivity), 0 other."""
-    is_bp = np.zeros(tg.size, int)
-    for code, times in ((1, np.concatenate([[0.0], kin.breakpoints(t_end)])), (2, kin.jumps(t_end))):
-        for b in times:
-            k = int(np.argmin(np.abs(tg - b)))
-            if abs(tg[k] - b) <= 1e-9 * t_end + 1e-15:
-                is_bp[k] = max(is_bp[k], code)
-    return is_bp
-
-
-def _film_length_scale(case, initial) -> float:
-    """ℓ (m) that the film of the initial state needs: a steady state's own grid scale (the pressure zone of its
-    film, (a² + 2R h_hd(v))^½), or (a² + 2R h0)^½ for an undeformed film h0; 0 for the dry start. The spatial grid
-    is the larger of this and the kinematics' ℓ, so a film carried into a slower run (a squeeze after sliding)
-    keeps the cells its pressure extends over."""
-    if isinstance(initial, SteadyState):
-        return _c(initial.ell)
-    if isinstance(initial, (int, float)) and not isinstance(initial, bool) and math.isfinite(initial) and initial > 0:
-        a2 = 4.0 * _c(case.load) * _c(case.radius) / (math.pi * _c(case.e_star))
-        return math.sqrt(a2 + 2.0 * _c(case.radius) * float(initial))
-    return 0.0
-
-
-def _initial_state(case, tab, ell, num, initial, kin):
-    n = num.n_cells
-    if isinstance(initial, str):
-        if initial != "dry":
-            raise ParameterError("initial", initial, "", "'dry', a SteadyState, a TransientResult/State, h0 in m "
-                                                         "or a state vector")
-        guess = _dry_guess(case, tab, ell, num)
-        g = _point(case, tab, ell, guess, _f64(0.0), num)[1]
-        carry = (guess, g, g, jnp.zeros(n), guess, jnp.asarray(False))
-        xs = _xs(np.array([DT_DRY]), np.ones(1), np.zeros(1), np.ones(1), np.zeros(1), np.zeros(1), CHUNK)
-        fn = _chunk_fn(case)
-        _, (ys, st, _, _, _, _) = fn(case, tab, ell, carry, xs, num)
-        if float(_np(st[0, 0])) > 0.5:
-            return ys[0], 0.0
-        from ..steady import stribeck
-
-        s = stribeck(case, np.zeros(1), numerics=num, tables=tab)[0]  # (steady(case, 0.0) divides by |v|)
-        return _remap(case, tab, ell, jnp.asarray(s.state), _f64(s.ell), num), 0.0
-    if isinstance(initial, SteadyState):
-        return _remap(case, tab, ell, jnp.asarray(initial.state), _f64(initial.ell), num), float(initial.speed)
-    if isinstance(initial, TransientResult):
-        initial = initial.final
-    if isinstance(initial, TransientState):
-        if initial.numerics is not None and initial.numerics.n_cells != n:
-            raise ParameterError("initial", f"state on {initial.numerics.n_cells} cells", "",
-                                 f"a state on this run's {n} cells (numerics.n_cells)")
-        y = jnp.asarray(initial.state)
-        if not np.isclose(float(initial.ell), float(ell), rtol=1e-12):
-            y = _remap(case, tab, ell, y, _f64(initial.ell), num)
-        return y, float(initial.speed)
-    if isinstance(initial, (int, float)) and not isinstance(initial, bool):
-        if not (math.isfinite(initial) and initial > 0):
-            raise ParameterError("initial", initial, "m", "a film thickness > 0")
-        return _film_state(case, tab, ell, _f64(float(initial)), num), float(np.asarray(kin.v(0.0)))
-    y = jnp.asarray(initial, dtype=jnp.float64)
-    if y.shape != (2 * n + 1,):
-        raise ParameterError("initial", f"array of shape {y.shape}", "", f"a state vector of shape ({2 * n + 1},)")
-    return y, float(np.asarray(kin.v(0.0)))
 
 
 def _assemble(runner, sc0, y0, v0, case, tab, ell, num, kin, method, snaps, store_states):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import math
 import sys
-from functools import partial
 import time as _time
+from functools import partial
 
 import equinox as eqx
 import jax
@@ -47,6 +47,7 @@ from ._grid import (
 )
 from ._results import TransientResult, TransientState
 from ._scheme import _dry_guess, _film_state, _point, _step_solve
+from ._start import _film_length_scale, _initial_state, _node_codes, _nodes, _progress_bar
 
 #: ``max_steps`` inside ``jax.jit`` when not given (the a-priori grid needs concrete case values)
 MAX_STEPS_TRACED = 4096
@@ -120,8 +121,6 @@ def _check_engine_inputs(case, kin):
 
 def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt, num, snaps, grid_in, dt_max,
                     dt_min, v_ref, ell_in, error_check, progress, store_states, max_steps, traced, wall0):
-    from ._driver import _film_length_scale, _initial_state, _node_codes, _nodes, _progress_bar
-
     _check_engine_inputs(case, kin)
     concrete = not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(case))
     vmax = _speed_range(kin, t_end)

@@ -7,7 +7,7 @@ import ctypes
 import glob
 import os
 
-from ... import _config  # noqa: F401
+from .. import _config  # noqa: F401
 
 
 # -- BLAS threads ---------------------------------------------------------------------------------------------------
