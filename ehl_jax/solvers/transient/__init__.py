@@ -1,4 +1,11 @@
-"""Transient mixed lubrication (seed §2.1 with ∂ū/∂t, §3.2–§3.4; spec §2.3, §9.3): Newton inside ``lax.scan``.
+"""Transient mixed lubrication (seed §2.1 with ∂ū/∂t, §3.2–§3.4; spec §2.3, §9.3).
+
+Two engines run the same θ-scheme (``engine=`` of :func:`transient`): ``"graph"`` (default) marches the whole run
+in one compiled ``lax.while_loop`` with in-graph step control (:mod:`._compiled`; it runs under ``jax.jit`` and
+``jax.vmap``); ``"python"`` runs the planned time grid in jitted ``lax.scan`` chunks with rejection and repair in
+Python (:mod:`._driver`; forward-mode derivatives and untraceable v(t)). The time grid, adaptivity, repair and
+error estimate below are described for the Python engine; the compiled engine applies the same limits and
+thresholds step by step (see :mod:`._compiled` and docs/design_decisions.md, "Transient engines").
 
 Each time step solves the same pure residual as the steady solver — gap (eq. 4) + averaged Reynolds with
 cavitation (eqs. 5–7) + load (eq. 2) — with the time derivative of eq. (7) discretised by
