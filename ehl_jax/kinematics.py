@@ -287,7 +287,7 @@ class Function(Kinematics):
 
 class _Canonical(Kinematics):
     """v(t) = A sin(2π f t + φ) + a piecewise-linear part through (times, speeds) (left-continuous at repeated
-    times): the one form of :class:`Sinus`, :class:`MultiRamp`, :class:`AccelDecel`, :class:`Piecewise` and
+    times); A and speeds in m/s, f in Hz, φ in rad, times in s: the one form of :class:`Sinus`, :class:`MultiRamp`, :class:`AccelDecel`, :class:`Piecewise` and
     :class:`Constant` that the compiled transient march evaluates, so that one compiled program serves all of them
     (the table is padded to a power of two ≥ 32 knots by repeating the last). Built by :func:`canonical`."""
 

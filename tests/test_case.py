@@ -6,7 +6,7 @@ import jax
 import numpy as np
 import pytest
 
-from ehl_jax import Case, InputFileError, ParameterError, PRESETS
+from ehl_jax import PRESETS, Case, InputFileError, ParameterError
 from ehl_jax.roughness import SelfAffine, Tabulated, load_psd_csv
 
 

@@ -401,7 +401,8 @@ def test_transient_metric_forward_gradients_match_central_differences(ramp_run, 
 def test_transient_metric_reverse_gradients_match_central_differences(ramp_metric):
     """The same derivatives by reverse mode (``ej.grad``: the discrete adjoint through every step, with the
     transposed Schur solve) against central differences: finite and within 1e-4 relative for all six fields.
-    (Until session 3 E, R and w gave NaN: the dry start's Hertz gap had √(X²−1) at X = 1 in a masked branch.)"""
+    (E, R and w reach the dry start's Hertz gap, whose masked branch holds √(X²−1) at X = 1: their gradients must
+    stay finite.)"""
     metric, fd = ramp_metric
     rev = ej.grad(metric, TRUTH, NAMES6)
     worst = {k: abs(float(rev[k]) * float(getattr(TRUTH, k)) - fd[k]) / abs(fd[k]) for k in NAMES6}

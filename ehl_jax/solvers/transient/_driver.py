@@ -26,7 +26,6 @@ from ._grid import (
     C_GAP,
     C_MU,
     CHUNK,
-    ERROR_WINDOW,
     GAP_FLOOR,
     GROWTH,
     MAX_STEPS,
@@ -59,6 +58,9 @@ from ._start import (
     _node_codes,
     _nodes,
     _progress_bar,
+    error_window,
+    graph_obstacle,
+    richardson_estimate,
 )
 
 
@@ -385,17 +387,7 @@ ENGINES = ("python", "graph")
 
 
 def _graph_capable(case, kin) -> bool:
-    """The compiled march needs a JAX-traceable v(t) and is reverse-mode only (forward-mode tracers: python)."""
-    from ...kinematics import Function
-
-    if any(type(x).__name__ == "JVPTracer" for x in jax.tree_util.tree_leaves((case, kin))):
-        return False
-    if isinstance(kin, Function):
-        try:
-            jax.eval_shape(lambda t: kin.v(t), jnp.zeros(()))
-        except Exception:  # noqa: BLE001
-            return False
-    return True
+    return graph_obstacle(case, kin) is None
 
 
 def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt, numerics, tables, snapshots,
@@ -515,12 +507,7 @@ def _error_estimate(result, case, tab, ell, num, kin, method, th):
     t = result.t
     mu = np.asarray(result.mu)
     n = t.size - 1
-    v = result.speed
-    dmu = np.where(v[:-1] * v[1:] > 0, np.abs(np.diff(mu)), 0.0)
-    dmu[0] = 0.0
-    m = int(np.argmax(dmu))
-    a = max(0, min(m - (3 * ERROR_WINDOW) // 4, n - ERROR_WINDOW))  # errors propagate: start before the feature
-    b = min(n, a + ERROR_WINDOW)
+    a, b = error_window(t, mu, result.speed)
     if result.states is None or len(result.states) < n + 1:
         return None
     ys = result.states
@@ -552,8 +539,4 @@ def _error_estimate(result, case, tab, ell, num, kin, method, th):
         mus.append(np.asarray(sc["mu"][: s1 - s0]))
     mu_fine = np.concatenate(mus)[1::2]
     d = float(np.max(np.abs(mu_fine - mu[a + 1 : b + 1])))
-    p = 1 if method == "euler" else 2
-    err = d * 2**p / (2**p - 1)
-    scale = float(np.max(np.abs(mu))) or 1.0
-    return dict(mu_abs=err, mu_rel=err / scale, mu_halving_diff=d, window=(float(t[a]), float(t[b])), order=p,
-                method=f"step halving on {b - a} steps around the fastest change of mu, Richardson 2^p/(2^p-1)")
+    return richardson_estimate(d, mu, method, (t[a], t[b]), b - a)

@@ -16,7 +16,7 @@ import numpy as np
 from ... import _config  # noqa: F401
 from ...errors import ConvergenceError, ParameterError
 from ...friction import FIELDS
-from ...kinematics import Function, canonical
+from ...kinematics import canonical
 from ...line_contact.grid import length_scale
 from ..steady import film_estimate
 from ._compiled import (
@@ -34,34 +34,33 @@ from ._compiled import (
 )
 from ._grid import (
     C_START,
-    ERROR_WINDOW,
     GAP_FLOOR,
     GROWTH,
     MU_FLOOR,
     N_MIN,
+    REPAIR_MAX_REDUCTION,
     _c,
     _f64,
     _np,
     _speed_range,
     refine_grid,
+    squeeze_time_traced,
 )
 from ._results import TransientResult, TransientState
 from ._scheme import _dry_guess, _film_state, _point, _step_solve
-from ._start import _film_length_scale, _initial_state, _node_codes, _nodes, _progress_bar
+from ._start import (
+    _film_length_scale,
+    _initial_state,
+    _node_codes,
+    _nodes,
+    _progress_bar,
+    error_window,
+    graph_obstacle,
+    richardson_estimate,
+)
 
 #: ``max_steps`` inside ``jax.jit`` when not given (the a-priori grid needs concrete case values)
 MAX_STEPS_TRACED = 4096
-
-
-def squeeze_time_jnp(case, h):
-    """:func:`~ehl_jax.solvers.transient.squeeze_time` in JAX (traceable): 12 η L²/(p h²), L = max(a, √(2Rh)),
-    p = w/(2L); ∞ for a closed contact (h² underflows)."""
-    R, w, eta, E = case.radius, case.load, case.viscosity, case.e_star
-    a = jnp.sqrt(4 * w * R / (jnp.pi * E))
-    L = jnp.maximum(a, jnp.sqrt(2 * R * h))
-    p = w / (2 * L)
-    h2 = h * h
-    return jnp.where(h2 > 0, 12 * eta * L * L / (p * jnp.where(h2 > 0, h2, 1.0)), jnp.inf)
 
 
 @partial(jax.jit, static_argnames=("num",))
@@ -108,15 +107,9 @@ def _initial_traced(case, tab, ell, num, initial, kin):
 
 
 def _check_engine_inputs(case, kin):
-    if isinstance(kin, Function):
-        try:
-            jax.eval_shape(lambda t: kin.v(t), jnp.zeros(()))
-        except Exception as e:  # noqa: BLE001
-            raise ParameterError("kinematics", "a Python callable", "", "a JAX-traceable v(t) for engine 'graph'",
-                                 "use a kinematics class or engine='python'") from e
-    if any(type(x).__name__ == "JVPTracer" for x in jax.tree_util.tree_leaves(case)):
-        raise ParameterError("engine", "graph", "", "reverse mode (jax.grad, jax.vjp) with engine 'graph'",
-                             "forward mode (jax.jvp, jax.jacfwd) needs engine='python'")
+    obstacle = graph_obstacle(case, kin)
+    if obstacle is not None:
+        raise obstacle
 
 
 def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt, num, snaps, grid_in, dt_max,
@@ -163,7 +156,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     limit = int(max_steps) if max_steps is not None else (2**62 if not traced else size)
 
     h_fast = film_estimate(case, vmax)
-    dt0 = C_START * jnp.minimum(squeeze_time_jnp(case, h_fast), squeeze_time_jnp(case, sc0["min_gap"]))
+    dt0 = C_START * jnp.minimum(squeeze_time_traced(case, h_fast), squeeze_time_traced(case, sc0["min_gap"]))
     given = grid_in is not None
     ctrl = dict(
         t0=0.0, v0=v0, t_end=t_end, dt0=dt0,
@@ -202,7 +195,8 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
                 raise ConvergenceError(
                     f"transient step did not converge at t = {f[0]:.6g} s (v = {f[1]:.6g} m/s, step {f[2]:.3g} s): "
                     f"max scaled residuals gap {f[3]:.3g}, Reynolds {f[4]:.3g}, load {f[5]:.3g} after {int(f[6])} "
-                    f"Newton iterations, also with implicit-Euler sub-steps down to 1/{REPAIR_TEXT} of the step "
+                    "Newton iterations, also with implicit-Euler sub-steps down to "
+                    f"1/{REPAIR_MAX_REDUCTION:.3g} of the step "
                     "(engine 'graph')",
                     time=float(f[0]), speed=float(f[1]), residuals=f[3:6].tolist(),
                 )
@@ -228,11 +222,11 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
                               "ehl_jax.transient (engine 'graph'): the run stopped before t_end - a step did not "
                               "converge even with implicit-Euler sub-steps, or max_steps was reached (run the case "
                               "outside jax.jit for the time, speed and residuals, or pass a larger max_steps)")
-        result = _result([(S, None)], sc0, case, tab, ell, num, kin, method, snaps, store_states, traced=True)
+        result = _result([(S, None)], case, tab, ell, num, kin, method, snaps, store_states, traced=True)
         result.n_points = S["k"] + 1
         return result
 
-    result = _result(parts, sc0, case, tab, ell, num, kin, method, snaps, store_states or error_check,
+    result = _result(parts, case, tab, ell, num, kin, method, snaps, store_states or error_check,
                      traced=False)
     t_assemble = _time.perf_counter()
     if error_check and result.steps >= 4 and concrete:
@@ -245,12 +239,11 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     return result
 
 
-REPAIR_TEXT = "4^12"
 #: accepted steps per call of the compiled march outside jax.jit
 SEGMENT = 1024
 
 
-def _result(parts, sc0, case, tab, ell, num, kin, method, snaps, store_states, traced):
+def _result(parts, case, tab, ell, num, kin, method, snaps, store_states, traced):
     """The TransientResult of the calls ``parts`` ((S, k) each; k None: the whole padded buffers, inside jit)."""
     has_tracers = any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves([p[0] for p in parts]))
     if not has_tracers:
@@ -307,12 +300,7 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
     the same compiled program: the window's refined nodes are given, every fine step of a coarse Euler step is
     Euler, adaptivity off."""
     t, mu, v = result.t, np.asarray(result.mu), result.speed
-    steps = t.size - 1
-    dmu = np.where(v[:-1] * v[1:] > 0, np.abs(np.diff(mu)), 0.0)
-    dmu[0] = 0.0
-    m = int(np.argmax(dmu))
-    a = max(0, min(m - (3 * ERROR_WINDOW) // 4, steps - ERROR_WINDOW))
-    b = min(steps, a + ERROR_WINDOW)
+    a, b = error_window(t, mu, v)
     p = max(a - 1, 0)
     ya, yp = jnp.asarray(result.states[a]), jnp.asarray(result.states[p])
     _, ga, oa, _ = _point(case, tab, ell, ya, _f64(float(v[a])), num)
@@ -327,8 +315,8 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
              dt_prev=float(t[a] - t[a - 1]) if a > 0 else 0.0, startup=0.0, restart=1.0 if a == 0 else 0.0,
              limit=float(size))
     w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}
-    S2 = _march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jnp.asarray(nodes_w), jnp.asarray(codes_w), w,
-                start(w, sc_a, codes_w), num=num, max_steps=size)
+    S2 = _march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jnp.asarray(nodes_w),
+                jnp.asarray(codes_w), w, start(w, sc_a, codes_w), num=num, max_steps=size)
     S2 = jax.device_get(S2)
     if int(S2["status"]) != DONE:
         return None
@@ -337,8 +325,4 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
     t_fine = S2["T"][1 : k2 + 1]
     mu_at = np.interp(t[a + 1 : b + 1], t_fine, mu_fine)  # (sub-steps of a failed fine step are extra nodes)
     d = float(np.max(np.abs(mu_at - mu[a + 1 : b + 1])))
-    order = 1 if method == "euler" else 2
-    err = d * 2**order / (2**order - 1)
-    scale = float(np.max(np.abs(mu))) or 1.0
-    return dict(mu_abs=err, mu_rel=err / scale, mu_halving_diff=d, window=(float(t[a]), float(t[b])), order=order,
-                method=f"step halving on {b - a} steps around the fastest change of mu, Richardson 2^p/(2^p-1)")
+    return richardson_estimate(d, mu, method, (t[a], t[b]), b - a)

@@ -3,8 +3,6 @@ built from the kinematics, step-halving refinement, and the constants of the ste
 
 from __future__ import annotations
 
-import math
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -72,17 +70,22 @@ def film_estimate(case, speed) -> float:
     return _c(jax.lax.stop_gradient(_steady_film_estimate(case, float(speed))))
 
 
-def squeeze_time(case, h) -> float:
+def squeeze_time_traced(case, h):
     """Squeeze time scale τ_sq = 12 η L² / (p h²) of a film of thickness h (m) carrying the load over the
     half-width L = max(a, √(2Rh)) at the mean pressure p = w/(2L), s (for h ≪ L it is the time in which the
-    film thickness changes by its own size)."""
-    R, w, eta, E = _c(case.radius), _c(case.load), _c(case.viscosity), _c(case.e_star)
-    a = math.sqrt(4 * w * R / (math.pi * E))
-    L = max(a, math.sqrt(2 * R * h))
+    film thickness changes by its own size); ∞ for a closed contact (ū ≈ 1e-170 m: h² underflows, nothing to
+    squeeze). Traceable."""
+    R, w, eta, E = case.radius, case.load, case.viscosity, case.e_star
+    a = jnp.sqrt(4 * w * R / (jnp.pi * E))
+    L = jnp.maximum(a, jnp.sqrt(2 * R * h))
     p = w / (2 * L)
-    if not h * h > 0:  # a closed contact (ū ≈ 1e-170 m: h² underflows): nothing to squeeze, τ_sq = ∞
-        return math.inf
-    return 12 * eta * L * L / (p * h * h)
+    h2 = h * h
+    return jnp.where(h2 > 0, 12 * eta * L * L / (p * jnp.where(h2 > 0, h2, 1.0)), jnp.inf)
+
+
+def squeeze_time(case, h) -> float:
+    """:func:`squeeze_time_traced` as a concrete float (s)."""
+    return _c(jax.lax.stop_gradient(squeeze_time_traced(case, jnp.asarray(h, jnp.float64))))
 
 
 _SPEED_JITS: dict = {}

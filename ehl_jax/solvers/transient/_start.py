@@ -17,6 +17,7 @@ from ._adjoint import _chunk_diff
 from ._grid import (
     CHUNK,
     DT_DRY,
+    ERROR_WINDOW,
     _c,
     _f64,
     _np,
@@ -139,3 +140,44 @@ def _initial_state(case, tab, ell, num, initial, kin):
     if y.shape != (2 * n + 1,):
         raise ParameterError("initial", f"array of shape {y.shape}", "", f"a state vector of shape ({2 * n + 1},)")
     return y, float(np.asarray(kin.v(0.0)))
+
+
+def graph_obstacle(case, kin) -> ParameterError | None:
+    """Why the compiled march cannot run this call (a ParameterError to raise), or None: it needs a JAX-traceable
+    v(t) and is reverse-mode only (forward-mode tracers need the Python engine)."""
+    from ...kinematics import Function
+
+    if isinstance(kin, Function):
+        try:
+            jax.eval_shape(lambda t: kin.v(t), jnp.zeros(()))
+        except Exception:  # noqa: BLE001
+            return ParameterError("kinematics", "a Python callable", "", "a JAX-traceable v(t) for engine 'graph'",
+                                  "use a kinematics class or engine='python'")
+    if any(type(x).__name__ == "JVPTracer" for x in jax.tree_util.tree_leaves((case, kin))):
+        return ParameterError("engine", "graph", "", "reverse mode (jax.grad, jax.vjp) with engine 'graph'",
+                              "forward mode (jax.jvp, jax.jacfwd) needs engine='python'")
+    return None
+
+
+def error_window(t, mu, v) -> tuple[int, int]:
+    """Steps [a, b] of the step-halving error estimate: ERROR_WINDOW steps ending a little after the fastest change
+    of μ (steps across v = 0, where μ itself jumps, and the first step excluded); errors propagate, so the window
+    starts before the feature."""
+    steps = t.size - 1
+    dmu = np.where(v[:-1] * v[1:] > 0, np.abs(np.diff(mu)), 0.0)
+    dmu[0] = 0.0
+    m = int(np.argmax(dmu))
+    a = max(0, min(m - (3 * ERROR_WINDOW) // 4, steps - ERROR_WINDOW))
+    return a, min(steps, a + ERROR_WINDOW)
+
+
+def richardson_estimate(d, mu, method, window, steps) -> dict:
+    """The error estimate from the largest change d of μ under step halving: Richardson-scaled by 2^p/(2^p − 1)
+    (p = 1 for implicit Euler, else 2), absolute and relative to max|μ|; ``window`` (t_a, t_b) s, ``steps`` in it."""
+    order = 1 if method == "euler" else 2
+    err = d * 2**order / (2**order - 1)
+    scale = float(np.max(np.abs(mu))) or 1.0
+    a_t, b_t = window
+    return dict(mu_abs=err, mu_rel=err / scale, mu_halving_diff=d, window=(float(a_t), float(b_t)), order=order,
+                method=f"step halving on {steps} steps around the fastest change of mu, "
+                       "Richardson 2^p/(2^p-1)")
