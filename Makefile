@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/transient.py
 	$(BIN)/python benchmarks/fit.py
 	$(BIN)/python benchmarks/latency.py
+	$(BIN)/python benchmarks/sweep.py
 
 # random realistic cases: steady Stribeck curves and transients, failures by regime (about an hour on 2 cores)
 robustness: $(STAMP)

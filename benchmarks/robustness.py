@@ -150,6 +150,7 @@ def main():
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-named", action="store_true", help="skip the named extreme cases")
     ap.add_argument("--transients-only", action="store_true", help="skip the steady curves (transients only)")
+    ap.add_argument("--start", type=int, default=0, help="skip the first START cases (continue a run)")
     ap.add_argument("--out", default="robustness.json")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
@@ -162,6 +163,8 @@ def main():
     for i, case in enumerate(cases):
         if args.transients_only and i >= args.transients:
             break
+        if i < args.start:
+            continue
         row = run_case(case, num, i if i < args.transients else None, steady=not args.transients_only)
         rows.append(row)
         tr = f" transient {row['transient']} ({row['transient_s']:.1f} s)" if "transient" in row else ""

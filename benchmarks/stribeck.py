@@ -11,10 +11,9 @@ sys.path.insert(0, os.path.dirname(__file__))
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
-
-import ehl_jax as ej  # noqa: E402
 from _machine import machine, write_json  # noqa: E402
 
+import ehl_jax as ej  # noqa: E402
 
 REPEAT = 5
 

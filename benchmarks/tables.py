@@ -10,10 +10,10 @@ os.environ["EHL_JAX_CACHE"] = tempfile.mkdtemp(prefix="ehl_bench_")
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
+from _machine import machine, write_json  # noqa: E402
 
 import ehl_jax as ej  # noqa: E402
 from ehl_jax import tabulate  # noqa: E402
-from _machine import machine, write_json  # noqa: E402
 
 
 def main():

@@ -26,7 +26,6 @@ import ehl_jax as ej
 from ehl_jax import transient_presets as tp
 from ehl_jax.solvers.transient import refine_grid, single_thread_blas
 
-
 ENGINE = None
 
 

@@ -9,18 +9,19 @@ from . import _config  # noqa: F401
 from .case import Case
 from .errors import ConvergenceError, EhlError, InputFileError, ParameterError, ValidityWarning
 from .fitting import grad, value_and_grad
+from .kinematics import AccelDecel, Constant, MultiRamp, Piecewise, Sinus, parse_kinematics
 from .line_contact.grid import Numerics
 from .presets import PRESETS
-from .roughness import SelfAffine, Tabulated, from_topography, load_psd_csv
+from .roughness import SelfAffine, Tabulated, fit_self_affine, from_topography, load_psd_csv
 from .solvers.steady import SteadyState, StribeckResult, steady, stribeck
-from .kinematics import AccelDecel, Constant, MultiRamp, Piecewise, Sinus, parse_kinematics
 from .solvers.transient import TransientResult, TransientState, refine_grid, time_grid, transient
 from .tabulate import CaseTables, tables
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Case", "PRESETS", "Numerics", "SelfAffine", "Tabulated", "from_topography", "load_psd_csv",
+    "Case", "PRESETS", "Numerics", "SelfAffine", "Tabulated", "from_topography", "fit_self_affine",
+    "load_psd_csv",
     "tables", "CaseTables", "steady", "stribeck", "SteadyState", "StribeckResult",
     "grad", "value_and_grad", "transient", "TransientResult", "TransientState", "time_grid", "refine_grid",
     "Sinus", "MultiRamp", "AccelDecel", "Piecewise", "Constant", "parse_kinematics",
@@ -33,3 +34,8 @@ from .fitting.design import Constraint, DesignResult, optimize_design  # noqa: E
 
 __all__ += ["fit", "FitResult", "load_rig_data", "RigData", "StribeckData", "TimeSeriesData", "optimize_design",
             "Constraint", "DesignResult"]
+
+# design maps at scale: one task over many cases (issue 15)
+from .sweeps import FunctionTask, StribeckTask, TransientTask, as_grid, open_sweep, sweep  # noqa: E402
+
+__all__ += ["sweep", "StribeckTask", "TransientTask", "FunctionTask", "open_sweep", "as_grid"]

@@ -48,6 +48,36 @@ def _concrete(x) -> bool:
     return not isinstance(x, jax.core.Tracer)
 
 
+class _ShapeInTables:
+    """The ``psd`` of a case inside the solvers, whose spectral shape is already in its tables.
+
+    The solvers take the shape from the tables alone, so they see this one static value for every spectrum and one
+    compiled program serves all shapes; anything that would read the spectrum from it raises instead of silently
+    falling back to the self-affine fields.
+    """
+
+    _instance = None
+
+    def __new__(cls):
+        if cls._instance is None:
+            cls._instance = super().__new__(cls)
+        return cls._instance
+
+    def __repr__(self) -> str:
+        return "<shape in the tables>"
+
+    def __reduce__(self):
+        return (_ShapeInTables, ())
+
+    def __getattr__(self, name):
+        from .errors import EhlError
+
+        raise EhlError(f"internal: the solvers' case has no spectrum (its shape is in the tables); asked for {name!r}")
+
+
+SHAPE_IN_TABLES = _ShapeInTables()
+
+
 class Case(eqx.Module):
     """Rough elastic cylinder on a rigid smooth flat in a Newtonian fluid (line contact), SI units.
 
@@ -175,7 +205,7 @@ class Case(eqx.Module):
     def from_dict(cls, data: dict, source: str = "case") -> "Case":
         data = dict(data)
         base = cls.preset(data.pop("preset")) if "preset" in data else cls()
-        psd_file = data.pop("psd_file", None)
+        spectrum_keys = {k: data.pop(k) for k in SPECTRUM_KEYS if k in data}
         unknown = [k for k in data if k not in FIELDS and k not in STATIC_FIELDS and k != "name"]
         if unknown:
             raise InputFileError(f"{source}: unknown key {unknown[0]!r}; valid keys: {valid_keys()}")
@@ -186,16 +216,10 @@ class Case(eqx.Module):
                 data[k] = float(v)
         name = data.pop("name", Path(source).stem if source != "case" else base.name)
         case = dataclasses.replace(base, name=name, **data)
-        if psd_file is not None:
-            from .roughness.spectrum import load_psd_csv
-
-            p = Path(psd_file)
-            if not p.is_absolute() and source != "case":
-                p = Path(source).parent / p
-            h = data.get("h_rms")
-            case = case.with_psd(load_psd_csv(p))
-            if h is not None:
-                case = case.replace(h_rms=h)
+        if spectrum_keys:
+            case = case.with_psd(_spectrum_from_keys(spectrum_keys, source))
+            if data.get("h_rms") is not None:
+                case = case.replace(h_rms=data["h_rms"])
         return case
 
     @classmethod
@@ -219,5 +243,59 @@ class Case(eqx.Module):
         return d
 
 
+#: case-file keys that give a measured or tabulated spectrum (the shape; h_rms, if given, rescales it)
+SPECTRUM_KEYS = ("psd", "psd_file", "topography", "topography_options", "psd_extend", "psd_cut")
+
+
+def _spectrum_from_keys(keys: dict, source: str) -> Tabulated:
+    """The Tabulated spectrum of a case file's spectrum keys, paths relative to the case file.
+
+    ``psd = "psd.csv"`` (or ``psd_file``; q [rad/m], C [m^4] columns) or ``psd = {q = [...], C = [...]}``;
+    ``topography = "surf.nc"`` (or a list of files of one surface, stitched) with ``topography_options`` passed to
+    the reader; then optionally ``psd_cut = {q_min = ..., q_max = ...}`` and ``psd_extend = {q1 = ..., hurst = ...}``.
+    """
+    from .roughness import from_topography
+    from .roughness.spectrum import load_psd_csv
+
+    def path(p) -> Path:
+        if not isinstance(p, str):
+            raise InputFileError(f"{source}: a file name (string) expected, got {p!r}")
+        q = Path(p)
+        return q if q.is_absolute() or source == "case" else Path(source).parent / q
+
+    given = [k for k in ("psd", "psd_file", "topography") if k in keys]
+    if len(given) != 1:
+        raise InputFileError(f"{source}: give exactly one of psd, psd_file, topography (got {given or 'none'})")
+    src = keys[given[0]]
+    if given[0] == "topography":
+        opts = keys.get("topography_options", {})
+        if not isinstance(opts, dict):
+            raise InputFileError(f"{source}: topography_options must be a table, e.g. {{ unit = \"um\" }}")
+        if "physical_sizes" in opts:
+            opts = {**opts, "physical_sizes": tuple(opts["physical_sizes"])}
+        files = [path(p) for p in src] if isinstance(src, list) else path(src)
+        psd = from_topography(files, **opts)
+    elif isinstance(src, dict):
+        if set(src) != {"q", "C"}:
+            raise InputFileError(f"{source}: psd table needs exactly the keys q (rad/m) and C (m^4)")
+        try:
+            psd = Tabulated(np.asarray(src["q"], float), np.asarray(src["C"], float))
+        except (ParameterError, TypeError, ValueError) as e:
+            raise InputFileError(f"{source}: psd: {e}") from None
+    else:
+        psd = load_psd_csv(path(src))
+    for key, allowed in (("psd_cut", ("q_min", "q_max")), ("psd_extend", ("q1", "hurst", "points_per_decade"))):
+        opts = keys.get(key)
+        if opts is None:
+            continue
+        if not isinstance(opts, dict) or set(opts) - set(allowed):
+            raise InputFileError(f"{source}: {key} must be a table with keys among {', '.join(allowed)}")
+        try:
+            psd = psd.cut(**opts) if key == "psd_cut" else psd.extend(**opts)
+        except ParameterError as e:
+            raise InputFileError(f"{source}: {key}: {e}") from None
+    return psd
+
+
 def valid_keys() -> str:
-    return ", ".join(["preset", *FIELDS, *STATIC_FIELDS, "name", "psd_file"])
+    return ", ".join(["preset", *FIELDS, *STATIC_FIELDS, "name", *SPECTRUM_KEYS])

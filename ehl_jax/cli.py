@@ -7,11 +7,15 @@ Usage::
     ehl-jax stribeck PRESET|CASE.toml --out DIR [--speeds LO:HI:N] [--compare PRESET|CASE.toml ...] [--cells N]
     ehl-jax transient PRESET|CASE.toml --out DIR [--kinematics SPEC] [--t-end T] [--method M] [--dt-scale S]
     ehl-jax fit      DATA.csv [...] --case PRESET|CASE.toml --fit tau_contact,h_rms --out DIR (ehl_jax.fitting.command)
+    ehl-jax psd      TOPOGRAPHY [...] --out DIR [--unit U --size LX,LY] [--extend-q1 Q1 --hurst H]
+    ehl-jax sweep    SPEC.toml --out STORE.zarr [--scheduler ADDRESS] [--resume]
+    ehl-jax sweep-plot STORE.zarr [--x P --y P --speed V --out PNG]
 
 ``tables`` writes ``DIR/tables.csv`` (columns :data:`ehl_jax.io.TABLE_COLUMNS`), ``DIR/tables.png`` and
 ``DIR/case.json``; ``stribeck`` writes ``DIR/stribeck.csv`` (columns :data:`ehl_jax.io.STRIBECK_COLUMNS`) for the
 main case, ``DIR/stribeck_<name>.csv`` for each compared case, ``DIR/stribeck.png`` (all cases overlaid) and
-``DIR/case.json``. Everything is computed before anything is written; every file is written atomically and
+``DIR/case.json``; ``psd`` writes ``DIR/psd.csv`` (q [rad/m], C [m^4]), ``DIR/psd.png`` (C(q) with the self-affine
+fit and its cut-offs) and ``DIR/psd.json`` (the fit, last). Everything is computed before anything is written; every file is written atomically and
 ``case.json`` last (an old one is removed first), so a directory with a ``case.json`` holds a complete set.
 ``transient`` writes ``DIR/transient.csv`` (columns :data:`TRANSIENT_COLUMNS`), ``DIR/fields.npz`` (field
 snapshots), ``DIR/transient.png`` (v, μ, solid load, contact area, min gap against t) and, for accelerate–decelerate
@@ -42,6 +46,7 @@ import numpy as np
 
 from . import io
 from .errors import ConvergenceError, EhlError, InputFileError, ParameterError
+from .io import parse_speeds  # noqa: F401 - part of the CLI's interface
 
 PROG = "ehl-jax"
 DEFAULT_SPEEDS = "1e-7:10:60"
@@ -112,35 +117,6 @@ class Command:
     run: Callable[[argparse.Namespace], int]
 
 
-def parse_speeds(spec: str) -> np.ndarray:
-    """``LO:HI:N`` → N log-spaced speeds from LO to HI (m/s). Needs 0 < LO < HI (finite) and an integer N ≥ 2."""
-    valid = "LO:HI:N with 0 < LO < HI in m/s and an integer N >= 2 (log spaced), e.g. 1e-7:10:60"
-
-    def bad(hint: str):
-        return ParameterError("--speeds", spec, "", valid, hint)
-
-    parts = str(spec).split(":")
-    if len(parts) != 3:
-        raise bad(f"expected three ':'-separated fields, got {len(parts)}")
-    try:
-        lo, hi = float(parts[0]), float(parts[1])
-    except ValueError:
-        raise bad("LO and HI must be numbers") from None
-    try:
-        n = int(parts[2])
-    except ValueError:
-        raise bad("N must be an integer") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise bad("LO and HI must be finite")
-    if lo <= 0 or hi <= 0:
-        raise bad("log spacing needs positive speeds")
-    if lo >= hi:
-        raise bad("LO must be smaller than HI")
-    if n < 2:
-        raise bad("N must be at least 2")
-    return np.geomspace(lo, hi, n)
-
-
 def _check_cells(n: int | None) -> None:
     if n is not None and n < MIN_CELLS:
         raise ParameterError("--cells", n, "", f"an integer >= {MIN_CELLS}")
@@ -156,8 +132,20 @@ def load_case(spec: str):
             f"unknown case {spec!r}: not a preset ({', '.join(PRESETS)}) and not a file; "
             "give a preset name (see 'ehl-jax presets') or a path to a .toml case file"
         )
+    import warnings
+
+    from .roughness import ResolutionWarning
+
     try:
-        return Case.from_spec(spec)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", ResolutionWarning)
+            case = Case.from_spec(spec)
+        for w in caught:  # one line on stderr instead of a Python warning with a source line
+            if issubclass(w.category, ResolutionWarning):
+                print(f"{PROG}: note: {spec}: {w.message}", file=sys.stderr)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        return case
     except ParameterError as e:
         if spec in PRESETS or not Path(spec).exists():
             raise
@@ -317,7 +305,6 @@ def _configure_presets(p: argparse.ArgumentParser) -> None:
 
 def cmd_presets(args: argparse.Namespace) -> int:
     from .presets import describe
-
     from .transient_presets import describe as describe_transient
 
     for name, desc in describe():
@@ -579,6 +566,118 @@ COMMANDS: dict[str, Command] = {
     "transient": Command("friction, contact and film against time for sliding kinematics v(t) (CSV + NPZ + PNG)",
                          _configure_transient, cmd_transient),
 }
+
+
+# -- psd ------------------------------------------------------------------------------------------------------------
+def _configure_psd(p: argparse.ArgumentParser) -> None:
+    p.add_argument("files", nargs="+", metavar="FILE",
+                   help="topography file(s) of one surface (stitched if several), or a psd.csv (q [rad/m], C [m^4])")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
+    p.add_argument("--unit", default=None, help="height/length unit when the file gives none (m, mm, um, nm)")
+    p.add_argument("--size", default=None, metavar="LX[,LY]",
+                   help="physical size in --unit when the file gives none")
+    p.add_argument("--extend-q1", type=float, default=None, metavar="Q1",
+                   help="extend the spectrum with a self-affine tail up to Q1 rad/m")
+    p.add_argument("--hurst", type=float, default=None, help="Hurst exponent of that tail (default: top-decade fit)")
+
+
+def cmd_psd(args: argparse.Namespace) -> int:
+    import json
+    import warnings
+
+    from .plotting import plot_psd
+    from .roughness import ResolutionWarning, fit_self_affine, from_topography, load_psd_csv
+    from .roughness.measured import resolution_note
+    from .roughness.spectrum import write_psd_csv
+
+    say = Progress(args.quiet)
+    out = _out_dir(args.out)
+    opts = {}
+    if args.unit is not None:
+        opts["unit"] = args.unit
+    if args.size is not None:
+        try:
+            opts["physical_sizes"] = tuple(float(x) for x in args.size.split(","))
+        except ValueError:
+            raise ParameterError("--size", args.size, args.unit or "", "LX or LX,LY (numbers)") from None
+    files = [Path(f) for f in args.files]
+    if len(files) == 1 and files[0].suffix.lower() == ".csv":
+        psd = load_psd_csv(files[0])
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ResolutionWarning)
+            psd = from_topography(files if len(files) > 1 else files[0], **opts)
+        say(resolution_note(psd))
+    if args.extend_q1 is not None:
+        psd = psd.extend(args.extend_q1, hurst=args.hurst)
+    fit = fit_self_affine(psd)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "psd.json").unlink(missing_ok=True)
+    write_psd_csv(out / "psd.csv", psd)
+    plot_psd(psd, out / "psd.png", fit=fit, title=", ".join(f.name for f in files))
+    record = dict(command=args.argv, files=[str(f) for f in files], h_rms_m=psd.h_rms, rms_slope=psd.rms_slope,
+                  q_min=psd.q_min, q_max=psd.q_max, self_affine=fit.case_fields(), stderr=fit.stderr,
+                  residual_rms=fit.residual_rms, roll_off=fit.roll_off)
+    with io.atomic_path(out / "psd.json") as tmp:
+        Path(tmp).write_text(json.dumps(record, indent=2))
+    print(fit.summary())
+    say(f"wrote {out / 'psd.csv'}, {out / 'psd.png'}, {out / 'psd.json'}")
+    return EXIT_OK
+
+
+COMMANDS["psd"] = Command("power spectrum of measured topography file(s), with a self-affine fit (CSV + PNG + JSON)",
+                          _configure_psd, cmd_psd)
+
+
+# -- sweep ----------------------------------------------------------------------------------------------------------
+def _configure_sweep(p: argparse.ArgumentParser) -> None:
+    p.add_argument("spec", metavar="SPEC.toml", help="the sweep: base case, [grid] or cases, [task] (see "
+                   "ehl_jax.sweeps.spec)")
+    p.add_argument("--out", required=True, metavar="STORE.zarr", help="Zarr store written chunk by chunk")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a Dask scheduler (tcp://host:8786)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in STORE.zarr")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing STORE.zarr")
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweeps import FAILED, sweep
+    from .sweeps.spec import read_spec
+
+    say = Progress(args.quiet)
+    spec = read_spec(args.spec)
+    ds = sweep(spec.base, grid=spec.grid, cases=spec.cases, task=spec.task, store=args.out, resume=args.resume,
+               overwrite=args.overwrite, batch=spec.batch, scheduler=args.scheduler, progress=not args.quiet)
+    failed = int((ds.status.values == FAILED).sum())
+    say(f"wrote {args.out}: {ds.sizes['case']} cases, {failed} failed"
+        + (f" (first: case {int(np.argmax(ds.status.values == FAILED))}: "
+           f"{ds.error.values[np.argmax(ds.status.values == FAILED)]})" if failed else ""))
+    return EXIT_OK
+
+
+def _configure_sweep_plot(p: argparse.ArgumentParser) -> None:
+    p.add_argument("store", metavar="STORE.zarr")
+    p.add_argument("--x", default=None, help="swept parameter on the x axis (default: the first)")
+    p.add_argument("--y", default=None, help="swept parameter on the y axis (default: the second)")
+    p.add_argument("--speed", type=float, default=1.0, help="speed (m/s) of the min-gap map (default 1)")
+    p.add_argument("--out", default=None, metavar="PNG", help="figure path (default: STORE.zarr/../sweep.png)")
+
+
+def cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from .plotting import plot_sweep_map
+    from .sweeps import open_sweep
+
+    say = Progress(args.quiet)
+    ds = open_sweep(args.store)
+    out = Path(args.out) if args.out else Path(args.store).with_suffix(".png")
+    plot_sweep_map(ds, out, x=args.x, y=args.y, speed=args.speed)
+    say(f"wrote {out}")
+    return EXIT_OK
+
+
+COMMANDS["sweep"] = Command("one task (Stribeck curve, transient) over a parameter grid, to a Zarr store",
+                            _configure_sweep, cmd_sweep)
+COMMANDS["sweep-plot"] = Command("maps of boundary mu, peak mu and min gap against two swept parameters (PNG)",
+                                 _configure_sweep_plot, cmd_sweep_plot)
 
 
 # -- fit (implemented in ehl_jax.fitting.command) ------------------------------------------------------------------

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import functools
 import datetime as _dt
+import functools
 import json
 import math
 import os
@@ -258,3 +258,34 @@ def write_case_json(
     if extra:
         doc.update(_plain(dict(extra)))
     return atomic_write_text(path, json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
+
+
+def parse_speeds(spec: str, name: str = "--speeds") -> np.ndarray:
+    """``LO:HI:N`` → N log-spaced speeds from LO to HI (m/s). Needs 0 < LO < HI (finite) and an integer N ≥ 2."""
+    from .errors import ParameterError
+
+    valid = "LO:HI:N with 0 < LO < HI in m/s and an integer N >= 2 (log spaced), e.g. 1e-7:10:60"
+
+    def bad(hint: str):
+        return ParameterError(name, spec, "", valid, hint)
+
+    parts = str(spec).split(":")
+    if len(parts) != 3:
+        raise bad(f"expected three ':'-separated fields, got {len(parts)}")
+    try:
+        lo, hi = float(parts[0]), float(parts[1])
+    except ValueError:
+        raise bad("LO and HI must be numbers") from None
+    try:
+        n = int(parts[2])
+    except ValueError:
+        raise bad("N must be an integer") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise bad("LO and HI must be finite")
+    if lo <= 0 or hi <= 0:
+        raise bad("log spacing needs positive speeds")
+    if lo >= hi:
+        raise bad("LO must be smaller than HI")
+    if n < 2:
+        raise bad("N must be at least 2")
+    return np.geomspace(lo, hi, n)

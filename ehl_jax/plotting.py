@@ -265,3 +265,79 @@ def plot_transient_stribeck(results: Sequence[tuple[str, object]], path, steady=
         fig.suptitle(title)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_psd(psd, path, fit=None, title: str | None = None):
+    """C(q) (m⁴) against q (rad/m) on log-log axes: the measured spectrum, the self-affine fit (``fit``, a
+    :class:`~ehl_jax.roughness.SelfAffineFit`) and its cut-offs q0, qr, q1 marked. Returns the path written."""
+    fig = _figure(figsize=(6.5, 4.5))
+    ax = fig.subplots()
+    ax.loglog(psd.q, _positive(psd.C_values), "o", ms=3, color="C0", label="measured")
+    if fit is not None:
+        q = np.geomspace(fit.q0, fit.q1, 400)
+        ax.loglog(q, _positive(fit.spectrum.C(q)), "-", color="C3",
+                  label=f"self-affine fit: H = {fit.hurst:.2f} ± {fit.stderr.get('hurst', np.nan):.2f}")
+        for name, qv in (("q0", fit.q0), ("qr", fit.qr), ("q1", fit.q1)):
+            if name == "qr" and not fit.roll_off:
+                continue
+            ax.axvline(qv, color="0.5", lw=0.8, ls="--")
+            ax.annotate(name, (qv, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
+                        textcoords="offset points", fontsize=8, color="0.3")
+    ax.set_xlabel("q (rad/m)")
+    ax.set_ylabel("C(q) (m$^4$)")
+    ax.set_title(title or f"h_rms = {psd.h_rms:.3g} m, rms slope {psd.rms_slope:.3g}")
+    ax.grid(True, which="both", alpha=0.25)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def plot_sweep_map(ds, path, x: str | None = None, y: str | None = None, speed: float = 1.0):
+    """Maps against two swept parameters of a factorial sweep (``ej.sweep`` dataset): for a Stribeck sweep the
+    boundary μ (at the lowest speed), the peak μ and the minimum gap at ``speed`` (m/s, log-interpolated); for a
+    transient sweep the peak μ, the time-mean μ and the smallest minimum gap. Failed cases are blank. Other swept
+    parameters are held at their first value (named in the title). Returns the path written."""
+    import json
+
+    meta = json.loads(ds.attrs["ehl_jax_sweep"])
+    params = meta["params"]
+    if not meta.get("grid") or len(params) < 2:
+        from .errors import ParameterError
+
+        raise ParameterError("sweep", ", ".join(params), "", "a factorial grid over at least two parameters")
+    x = x or params[0]
+    y = y or params[1]
+    ok = ds.status == 1
+    from .sweeps import as_grid
+
+    g = as_grid(ds.where(ok))
+    held = {p: float(g[p].values[0]) for p in params if p not in (x, y)}
+    if held:
+        g = g.sel(held)
+    if "speed" in g.dims:
+        sp = g["speed"].values
+        lv = np.log(np.abs(sp))
+        i = int(np.clip(np.searchsorted(lv, np.log(speed)), 1, sp.size - 1))
+        w = (np.log(speed) - lv[i - 1]) / (lv[i] - lv[i - 1])
+        gap = np.exp((1 - w) * np.log(g["min_gap"].isel(speed=i - 1)) + w * np.log(g["min_gap"].isel(speed=i)))
+        panels = [("boundary μ (lowest speed)", g["mu"].isel(speed=0)), ("peak μ", g["mu"].max("speed")),
+                  (f"min gap at {speed:g} m/s (m)", gap)]
+    else:
+        panels = [("peak μ", g["mu"].max("time")), ("mean μ", g["mu"].mean("time")),
+                  ("smallest min gap (m)", g["min_gap"].min("time"))]
+    fig = _figure(figsize=(15, 4.3))
+    axes = fig.subplots(1, 3)
+    for ax, (label, da) in zip(axes, panels):
+        da = da.transpose(y, x)
+        xs, ys = da[x].values, da[y].values
+        m = ax.pcolormesh(xs, ys, da.values, shading="nearest")
+        fig.colorbar(m, ax=ax, label=label)
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        if np.all(xs > 0) and xs.max() / xs.min() > 20:
+            ax.set_xscale("log")
+        if np.all(ys > 0) and ys.max() / ys.min() > 20:
+            ax.set_yscale("log")
+    n_fail = int((ds.status == 2).sum())
+    fig.suptitle(f"{meta['task']['kind']} sweep of {meta['n_cases']} cases" + (f", {n_fail} failed" if n_fail else "")
+                 + ("; " + ", ".join(f"{k} = {v:g}" for k, v in held.items()) if held else ""))
+    return _save(fig, path)

@@ -119,7 +119,7 @@ def test_psd_csv(tmp_path):
     f.write_text("q,C\n1e4,1e-20\nabc,2e-20\n")
     with pytest.raises(InputFileError, match=r"psd.csv:3: column 1"):
         load_psd_csv(f)
-    f.write_text("q,C\n1e4,1e-20\n1e3,2e-20\n")
+    f.write_text("q,C\n1e4,1e-20\n2e4,2e-20\n3e4,2e-20\n2.5e4,2e-20\n5e4,2e-20\n")
     with pytest.raises(InputFileError, match="increasing"):
         load_psd_csv(f)
     with pytest.raises(ParameterError, match="psd C"):

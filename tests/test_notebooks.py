@@ -12,7 +12,8 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("
 
 def test_notebooks_exist_and_have_no_outputs():
     names = [p.stem for p in NOTEBOOKS]
-    for n in ("01_tables_and_stribeck", "02_transient_paper_cases", "03_fit_rig_data", "04_seal_design"):
+    for n in ("01_tables_and_stribeck", "02_transient_paper_cases", "03_fit_rig_data", "04_seal_design",
+              "05_design_map"):
         assert n in names
     import nbformat
 

@@ -285,7 +285,7 @@ class Model(eqx.Module):
 
     def _elastic_solver(self, v, tr):
         n, c = self.n, self.ct.case
-        dx, pr = self.grid.dx, self.p_ref
+        pr = self.p_ref
         ops = elastic_operators(self.grid) if self.ops is None else self.ops
         KT, k0 = ops.Kinv_t, ops.k0
         b_ = 2 if self.num.couette == "upwind2" else 1

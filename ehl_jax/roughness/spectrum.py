@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,18 +27,23 @@ from ..errors import InputFileError, ParameterError, check_positive, check_range
 
 
 def _power_segment_integral(qa, qb, Ca, Cb, k):
-    """∫_{qa}^{qb} q^k C(q) dq for C a power law between (qa, Ca) and (qb, Cb) (exact on log-log segments)."""
+    """∫_{qa}^{qb} q^k C(q) dq for C a power law between (qa, Ca) and (qb, Cb) (exact on log-log segments).
+
+    Written relative to the segment's left end, Ca qa^(k+1) expm1(e ln(qb/qa))/e with e = s + k + 1 and s the
+    local log-log slope, so no power of q is raised to s: a measured spectrum's steep or noisy segments (slopes of
+    hundreds) neither overflow nor lose the e → 0 limit (Ca qa^(k+1) ln(qb/qa)).
+    """
     qa, qb, Ca, Cb = map(np.asarray, (qa, qb, Ca, Cb))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = np.log(Cb / Ca) / np.log(qb / qa)  # local log-log slope
+    pos = (Ca > 0) & (Cb > 0)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        lr = np.log(qb / qa)
+        s = np.log(np.where(pos, Cb, 1.0) / np.where(pos, Ca, 1.0)) / lr  # local log-log slope
         e = s + k + 1.0
-        coef = Ca / qa**s
-        val = np.where(
-            np.abs(e) > 1e-12,
-            coef * (qb**e - qa**e) / np.where(np.abs(e) > 1e-12, e, 1.0),
-            coef * np.log(qb / qa),
-        )
-    return np.where((Ca > 0) & (Cb > 0), val, 0.0)
+        x = e * lr  # = ln(Cb qb^(k+1) / (Ca qa^(k+1)))
+        small = np.abs(x) < 1e-8
+        factor = np.where(small, lr * (1.0 + 0.5 * x), np.expm1(x) / np.where(small, 1.0, e))
+        val = Ca * qa ** (k + 1.0) * factor
+    return np.where(pos, val, 0.0)
 
 
 @dataclass(frozen=True)
@@ -156,9 +162,11 @@ def validate_self_affine(h_rms, hurst, q0, qr, q1) -> None:
 class Tabulated:
     """A user-given isotropic spectrum C(q), interpolated as a power law between the given points.
 
+    Persson's convention: h_rms² = 2π∫qC dq, ξ² = 2π∫q³C dq over [q[0], q[-1]].
+
     Parameters
     ----------
-    q : wavenumbers in rad/m, strictly increasing, > 0.
+    q : wavenumbers in rad/m (q = 2π/λ), strictly increasing, > 0.
     C : C(q) in m⁴, ≥ 0.  Zero outside [q[0], q[-1]].
     """
 
@@ -205,7 +213,7 @@ class Tabulated:
 
     def moment(self, k: float, q_lo: float | None = None, q_hi: float | None = None) -> float:
         """∫ q^k C(q) dq over [q_lo, q_hi], exact for the power-law interpolant; unit m^(5+k)."""
-        q, C = self.q, self.C_values
+        q = self.q
         lo = q[0] if q_lo is None else max(q_lo, q[0])
         hi = q[-1] if q_hi is None else min(q_hi, q[-1])
         if hi <= lo:
@@ -222,10 +230,40 @@ class Tabulated:
 
     @property
     def rms_slope(self) -> float:
+        """rms slope ξ = (2π∫q³C dq)^½ over the tabulated range, dimensionless."""
         return math.sqrt(2 * math.pi * self.moment(3))
 
     def scaled(self, factor: float) -> "Tabulated":
+        """Spectrum λ²C (h_rms multiplied by λ)."""
         return Tabulated(self.q, self.C_values * factor**2)
+
+    def extend(self, q1: float, hurst: float | None = None, points_per_decade: int = 10) -> "Tabulated":
+        """The spectrum with a self-affine tail C(q_max)(q/q_max)^(−2(1+H)) from q_max up to ``q1`` (rad/m).
+
+        ``hurst`` (–, in (0, 1]) defaults to the slope of the spectrum's top decade (:func:`tail_hurst`). A
+        measurement stops at its pixel size, not where the surface stops; the rms slope, and with it the contact
+        law and the friction factor, grow with q1 (see :meth:`rms_slope`).
+        """
+        check_positive("q1", q1, "rad/m")
+        if not q1 > self.q_max:
+            raise ParameterError("q1", q1, "rad/m", f"> the spectrum's q_max = {self.q_max:g} rad/m")
+        H = tail_hurst(self) if hurst is None else hurst
+        check_range("hurst", H, "-", 0.0, 1.0, lo_open=True, hi_open=False)
+        n = max(2, int(math.ceil(points_per_decade * math.log10(q1 / self.q_max))) + 1)
+        qt = np.geomspace(self.q_max, q1, n)[1:]
+        Ct = self.C_values[-1] * (qt / self.q_max) ** (-2.0 * (1.0 + H))
+        return Tabulated(np.concatenate([self.q, qt]), np.concatenate([self.C_values, Ct]))
+
+    def cut(self, q_min: float | None = None, q_max: float | None = None) -> "Tabulated":
+        """The spectrum restricted to [q_min, q_max] (rad/m; ends interpolated as power laws)."""
+        lo = self.q_min if q_min is None else float(q_min)
+        hi = self.q_max if q_max is None else float(q_max)
+        if not (self.q_min <= lo < hi <= self.q_max):
+            raise ParameterError("q_min, q_max", f"{lo:g}, {hi:g}", "rad/m",
+                                 f"q_min < q_max inside the spectrum's range [{self.q_min:g}, {self.q_max:g}] rad/m")
+        inner = self.q[(self.q > lo) & (self.q < hi)]
+        q = np.concatenate([[lo], inner, [hi]])
+        return Tabulated(q, self.C(q))
 
     def shape_key(self) -> str:
         shape = self.C_values / self.h_rms**2
@@ -233,16 +271,51 @@ class Tabulated:
         return f"tabulated:{h}"
 
 
-def load_psd_csv(path: str | Path) -> Tabulated:
-    """Read a two-column CSV of q (rad/m) and C (m⁴).
+def tail_hurst(psd: Tabulated, decades: float = 1.0) -> float:
+    """Hurst exponent (–) from the least-squares log-log slope s of C over the top ``decades`` of the spectrum:
+    H = −s/2 − 1, clipped to [0.05, 1] (a measured tail is noisy)."""
+    sel = psd.q >= psd.q_max / 10.0**decades
+    if np.count_nonzero(sel) < 3:
+        sel = np.arange(psd.q.size) >= psd.q.size - 3
+    x, y = np.log(psd.q[sel]), np.log(np.maximum(psd.C_values[sel], 1e-300))
+    slope = float(np.polyfit(x, y, 1)[0])
+    return float(np.clip(-slope / 2.0 - 1.0, 0.05, 1.0))
 
-    The first line may be a header; a header cell may give units in brackets, e.g. ``q [1/m], C [m^4]``.
-    Errors give the file, line and column.
+
+#: header units of a PSD file → factor to SI (q in rad/m, C in m⁴); "1/m" means rad/m (q = 2π/λ)
+PSD_UNITS = {
+    "q": {"rad/m": 1.0, "1/m": 1.0, "m^-1": 1.0, "rad/mm": 1e3, "1/mm": 1e3, "mm^-1": 1e3, "rad/um": 1e6,
+          "1/um": 1e6, "um^-1": 1e6, "1/µm": 1e6, "rad/µm": 1e6, "1/nm": 1e9, "rad/nm": 1e9, "nm^-1": 1e9},
+    "C": {"m^4": 1.0, "m4": 1.0, "mm^4": 1e-12, "um^4": 1e-24, "µm^4": 1e-24, "nm^4": 1e-36},
+}
+
+
+def _header_unit(path, cell: str, col: int, qty: str) -> float:
+    """Factor to SI of a header cell like ``q [1/m]``; a cell without brackets is taken as SI."""
+    m = re.search(r"\[([^\[\]]*)\]", cell)
+    if m is None:
+        return 1.0
+    unit = m.group(1).strip().replace(" ", "").replace("μ", "µ")
+    table = PSD_UNITS[qty]
+    key = unit if unit in table else unit.lower()
+    if key not in table:
+        raise InputFileError(f"{path}: header column {col} ({cell.strip()!r}): unit {unit!r} is not a "
+                             f"{'wavenumber' if qty == 'q' else 'PSD'} unit; use one of {', '.join(table)}")
+    return table[key]
+
+
+def load_psd_csv(path: str | Path) -> Tabulated:
+    """Read a two-column CSV of q and C(q) (Persson's convention: h_rms² = 2π∫qC dq).
+
+    The first line may be a header; a header cell may give units in brackets, ``q [1/m], C [m^4]`` (q in rad/m,
+    also 1/mm, 1/um, 1/nm; C in m^4, also mm^4, um^4, nm^4); without a header or brackets SI is assumed. Errors
+    give the file, line and column; fewer than 5 rows or an all-zero C are errors.
     """
     path = Path(path)
     if not path.exists():
         raise InputFileError(f"{path}: PSD file not found")
     qs, Cs = [], []
+    fq = fC = 1.0
     with path.open(newline="") as fh:
         for lineno, row in enumerate(csv.reader(fh), start=1):
             if not row or row[0].strip().startswith("#"):
@@ -252,7 +325,8 @@ def load_psd_csv(path: str | Path) -> Tabulated:
             try:
                 q, C = float(row[0]), float(row[1])
             except ValueError:
-                if lineno == 1 or not qs:
+                if not qs:
+                    fq, fC = _header_unit(path, row[0], 1, "q"), _header_unit(path, row[1], 2, "C")
                     continue  # header
                 col = 1 if not _is_float(row[0]) else 2
                 raise InputFileError(
@@ -260,14 +334,20 @@ def load_psd_csv(path: str | Path) -> Tabulated:
                 ) from None
             if not (math.isfinite(q) and math.isfinite(C)):
                 raise InputFileError(f"{path}:{lineno}: non-finite value in row {row!r}")
-            qs.append(q)
-            Cs.append(C)
-    if len(qs) < 2:
-        raise InputFileError(f"{path}: needs at least two data rows of q (rad/m), C (m^4)")
+            qs.append(q * fq)
+            Cs.append(C * fC)
+    if len(qs) < 5:
+        raise InputFileError(f"{path}: needs at least 5 data rows of q (rad/m), C (m^4); found {len(qs)}")
     try:
         return Tabulated(np.array(qs), np.array(Cs))
     except ParameterError as e:
         raise InputFileError(f"{path}: {e}") from None
+
+
+def write_psd_csv(path: str | Path, psd: Tabulated) -> None:
+    """Write a spectrum as ``q [rad/m], C [m^4]`` CSV (readable by :func:`load_psd_csv`)."""
+    rows = "".join(f"{q:.10e},{c:.10e}\n" for q, c in zip(psd.q, psd.C_values))
+    Path(path).write_text("q [rad/m],C [m^4]\n" + rows)
 
 
 def _is_float(s: str) -> bool:
@@ -276,28 +356,3 @@ def _is_float(s: str) -> bool:
         return True
     except ValueError:
         return False
-
-
-def from_topography(path: str | Path, **kwargs) -> Tabulated:
-    """Isotropic PSD of a measured topography file, through SurfaceTopography (optional extra ``topography``).
-
-    ``kwargs`` go to ``SurfaceTopography.read_topography``. The result is C(q) in m⁴ on q in rad/m; the topography's
-    physical units are converted to metres.
-    """
-    try:
-        import SurfaceTopography as ST  # noqa: N813
-    except ImportError:
-        raise ImportError(
-            "reading measured topographies needs the optional extra: pip install 'ehl-jax[topography]' "
-            "(SurfaceTopography is not installed)"
-        ) from None
-    topo = ST.read_topography(str(path), **kwargs)
-    unit = getattr(topo, "unit", "m") or "m"
-    to_m = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "nm": 1e-9, "pm": 1e-12}.get(unit)
-    if to_m is None:
-        raise InputFileError(f"{path}: unsupported topography unit {unit!r}")
-    q, C = topo.power_spectrum_from_area(collocation="log")  # 2-D isotropic PSD, q in 1/unit (rad)
-    q = np.asarray(q) / to_m
-    C = np.asarray(C) * to_m**4
-    ok = np.isfinite(q) & np.isfinite(C) & (q > 0) & (C > 0)
-    return Tabulated(q[ok], C[ok])

@@ -26,6 +26,7 @@ import numpy as np
 
 from .. import _config  # noqa: F401
 from .._programs import exported
+from ..case import SHAPE_IN_TABLES
 from ..errors import ConvergenceError, ParameterError
 from ..friction import FIELDS, SCALARS, observables
 from ..line_contact.elasticity import unit_elastic_operators, unit_influence_matrix
@@ -296,10 +297,11 @@ def _descent(case, tab, num, v_to):
 
 
 def _anonymous(case):
-    """The case without its (static) name and with every number a strongly typed float64 array, so that differently
-    named cases, and concrete and differentiated calls (where the traced fields are float64 arrays and the others
-    Python floats), share one compiled solver."""
-    case = case if case.name == "" else dataclasses.replace(case, name="")
+    """The case as the solvers see it once its tables are built: no (static) name, the spectrum replaced by
+    :data:`~ehl_jax.case.SHAPE_IN_TABLES` and every number a strongly typed float64 array, so that differently
+    named cases, every spectral shape, and concrete and differentiated calls (where the traced fields are float64
+    arrays and the others Python floats) share one compiled solver."""
+    case = dataclasses.replace(case, name="", psd=SHAPE_IN_TABLES)
     return jax.tree_util.tree_map(
         lambda x: jnp.asarray(x, dtype=jnp.float64) if isinstance(x, (float, int)) and not isinstance(x, bool) else x,
         case)
@@ -493,6 +495,7 @@ def _robust_march(case, tab, num, path, y0, ell0):
     (path index, (obs, y, ℓ, status, residuals)) in order until a speed cannot be repaired."""
     n = len(path)
     i, y, ell = 0, y0, ell0
+    prev = None  # the last repaired speed: where a march that fails at once continues from
     while i < n:
         rest = np.concatenate([path[i:], np.repeat(path[-1:], i)])  # the full length: one compiled march
         out = _march_padded(case, tab, jnp.asarray(rest), y, ell, num)

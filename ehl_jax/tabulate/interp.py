@@ -47,7 +47,9 @@ class _Hermite(eqx.Module):
         f = np.asarray(f, float)
         if not _uniform(x):
             raise ValueError("table grid must be uniform in ln pi")
-        from scipy.interpolate import PchipInterpolator  # at build time only (scipy.interpolate: 0.4 s to import)
+        from scipy.interpolate import (
+            PchipInterpolator,  # at build time only (scipy.interpolate: 0.4 s to import)
+        )
 
         fx = PchipInterpolator(x, f, axis=axis).derivative()(x)
         return cls(jnp.asarray(x), jnp.asarray(f), jnp.asarray(fx))
@@ -56,6 +58,10 @@ class _Hermite(eqx.Module):
         xq = jnp.clip(xq, self.x[0], self.x[-1])
         return interpax.interp1d(xq, self.x, self.f, method="cubic", fx=self.fx, derivative=derivative,
                                  even_spacing=True)
+
+
+def _f64(x) -> jax.Array:
+    return jnp.asarray(float(x), dtype=jnp.float64)
 
 
 class Tables(eqx.Module):
@@ -71,13 +77,14 @@ class Tables(eqx.Module):
     phi_f_table: jax.Array  # (K, M) φ_f on (ln c, ln π)
     phi_fs_table: jax.Array  # (K, M) φ_fs on (ln c, ln π): beyond percolation it needs the gap cut-off too
     log_c: jax.Array  # (K,)
-    alpha: float = eqx.field(static=True)
-    beta_over_xi: float = eqx.field(static=True)
-    xi_hat: float = eqx.field(static=True)
-    end_slope_hi: float = eqx.field(static=True)  # d ln s / d ln π at the high-pressure end (< 0)
-    s_lo: float = eqx.field(static=True)  # s at the low-pressure (large gap) end
-    s_hi: float = eqx.field(static=True)
-    ends_lo: dict = eqx.field(static=True)  # factor values at the large-gap end
+    # scalars of the shape are float64 arrays (data, not static), so one compiled solver serves every shape
+    alpha: jax.Array
+    beta_over_xi: jax.Array
+    xi_hat: jax.Array
+    end_slope_hi: jax.Array  # d ln s / d ln π at the high-pressure end (< 0)
+    s_lo: jax.Array  # s at the low-pressure (large gap) end
+    s_hi: jax.Array
+    ends_lo: dict  # factor values at the large-gap end
     kind: str = eqx.field(static=True, default="persson")
 
     # -- construction ---------------------------------------------------------------------------------------
@@ -111,13 +118,13 @@ class Tables(eqx.Module):
             phi_f_table=jnp.asarray(phi_f),
             phi_fs_table=jnp.asarray(phi_fs_c),
             log_c=jnp.asarray(np.asarray(t["log_c"], float)),
-            alpha=float(t["alpha"]),
-            beta_over_xi=float(t["beta_over_xi"]),
-            xi_hat=float(t["xi_hat"]),
-            end_slope_hi=min(slope_hi, -1e-3),
-            s_lo=float(s[0]),
-            s_hi=float(s[-1]),
-            ends_lo={k: float(v[0]) for k, v in cols.items()},
+            alpha=_f64(t["alpha"]),
+            beta_over_xi=_f64(t["beta_over_xi"]),
+            xi_hat=_f64(t["xi_hat"]),
+            end_slope_hi=_f64(min(slope_hi, -1e-3)),
+            s_lo=_f64(s[0]),
+            s_hi=_f64(s[-1]),
+            ends_lo={k: _f64(v[0]) for k, v in cols.items()},
             kind=kind,
         )
 

@@ -366,13 +366,14 @@ def transient(case, kinematics, t_end, initial="dry", *, method: str = "cn", the
     estimate on a sample window; skipped when differentiating); ``progress`` (a tqdm bar of the simulated time;
     default: on for long runs on a terminal).
 
-    ``engine``: ``"python"`` (default outside ``jax.jit``) steps through jitted chunks of 32 steps with the step
-    control in Python; ``"graph"`` runs the whole march as one compiled program (:mod:`._compiled`; the default
-    inside ``jax.jit`` and ``jax.vmap``, where it is the only engine), reverse-mode differentiable, with
+    ``engine``: ``"graph"`` (the default) runs the whole march as one compiled program (:mod:`._compiled`; the
+    only engine inside ``jax.jit`` and ``jax.vmap``), reverse-mode differentiable, with
     ``max_steps`` accepted steps at most (default: a power of two ≥ 4× the a-priori grid, 4096 inside ``jax.jit``).
     Inside ``jax.jit`` the arrays of the result have ``max_steps + 1`` entries; ``n_points`` of them are the run, the
     rest repeat its last point (t = t_end), so trapezoidal time integrals and maxima are exact; a run that stops
-    early raises at run time (``equinox.error_if``).
+    early raises at run time (``equinox.error_if``). ``"python"`` steps through jitted chunks of 32 steps with the
+    step control in Python; it is chosen by default for forward-mode differentiation (``jax.jvp``) and for
+    kinematics JAX cannot trace.
 
     Returns a :class:`TransientResult`. Raises :class:`~ehl_jax.ParameterError` for bad input (naming the
     parameter) and :class:`~ehl_jax.ConvergenceError` if a step fails even with sub-steps.
@@ -397,6 +398,7 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     t_end, snaps = _check_inputs(t_end, method, theta, dt_scale, snapshots)
     kin = as_kinematics(kinematics)
     traced = _is_jit_traced(case)
+    auto = engine is None
     if engine is None:
         engine = "graph" if (traced or _graph_capable(case, kin)) else "python"
     if engine not in ENGINES:
@@ -418,7 +420,7 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
                              "concrete values before the run")
     else:
         tab = tables if tables is not None else table_for(case)
-    name = case.name
+    name, psd = case.name, case.psd
     case = _anonymous(case)
     th = METHODS[method] if theta is None else float(theta)
     differentiating = _has_tracers(case) or _has_tracers(kin)
@@ -427,11 +429,21 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     if engine == "graph":
         from ._graph import transient_graph
 
-        result = transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt, num, snaps, grid_in,
-                                 dt_max, dt_min, v_ref, ell_in, error_check and not differentiating, progress,
-                                 store_states, max_steps, traced, wall0)
-        result.case = case if name == "" else dataclasses.replace(case, name=name)
-        return result
+        try:
+            result = transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt, num, snaps,
+                                     grid_in, dt_max, dt_min, v_ref, ell_in, error_check and not differentiating,
+                                     progress, store_states, max_steps, traced, wall0)
+        except ConvergenceError as e:
+            if not auto or traced or differentiating or max_steps is not None:
+                raise
+            # the Python engine's step control repairs differently (per-chunk rejection, sub-steps from the
+            # last accepted state): a run the compiled march cannot finish gets it before it is reported
+            graph_error = e
+        else:
+            result.case = dataclasses.replace(case, name=name, psd=psd)
+            return result
+    else:
+        graph_error = None
 
     vmax = _speed_range(kin, t_end)
     chained = initial.final if isinstance(initial, TransientResult) else initial
@@ -463,6 +475,11 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     t_init = _time.perf_counter()
     try:
         runner.march((y0, g0, g0, o0, y0, jnp.asarray(False), sc0), tg, v_nodes, is_bp, name)
+    except ConvergenceError as e:
+        if graph_error is None:
+            raise
+        raise ConvergenceError(f"{graph_error} [the compiled march]; {e} [the Python engine, tried next]",
+                               **{**graph_error.info, "python_engine": e.info}) from e
     finally:
         if bar is not None:
             bar.close()
@@ -473,7 +490,7 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
         result.error_estimate = _error_estimate(result, case, tab, ell_j, num, kin, method, th)
     result.timings = dict(initial=t_init - wall0, march=t_march - t_init, assemble=t_assemble - t_march,
                           error_check=_time.perf_counter() - t_assemble)
-    result.case = case if name == "" else dataclasses.replace(case, name=name)
+    result.case = dataclasses.replace(case, name=name, psd=psd)
     result.wall_time = _time.perf_counter() - wall0
     return result
 

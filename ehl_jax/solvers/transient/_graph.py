@@ -271,7 +271,8 @@ def _result(parts, case, tab, ell, num, kin, method, snaps, store_states, traced
         counts = {k: int(_np(v)) for k, v in counts.items()}
     if Y is None:  # only the final state
         S_last, k_last = parts[-1]
-        Y = S_last["Y"][k_last : k_last + 1]
+        # traced: the buffers repeat the final point past the run, so their last entry is the final state
+        Y = S_last["Y"][-1:] if k_last is None else S_last["Y"][k_last : k_last + 1]
     snap = {"t": np.zeros(0)}
     if len(snaps):
         if traced:
