@@ -31,7 +31,7 @@ import ehl_jax  # noqa: F401  (x64 on; after EHL_JAX_CACHE is set)
 _GROUP = {"test_cli.py": "test_transient.py"}
 #: groups scheduled first, heaviest first (each ~3-6 min on 2 cores), so that the two workers start on the two
 #: heaviest and the light modules fill in behind
-_FIRST = ("test_transient.py", "test_steady.py", "test_robustness.py", "test_fitting.py")
+_FIRST = ("test_transient.py", "test_steady.py", "test_sweep.py", "test_robustness.py", "test_fitting.py")
 
 
 def pytest_collection_modifyitems(config, items):

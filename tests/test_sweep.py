@@ -60,6 +60,7 @@ def test_batch_equals_the_per_case_loop(reference):
 def test_store_resumes_an_interrupted_sweep_without_recomputing(tmp_path, monkeypatch, reference):
     import ehl_jax.sweeps as sw
 
+    grid = {**GRID, "load": [100.0, 150.0]}  # 8 cases in two chunks of 4 (the batch shape compiled above)
     store = tmp_path / "s.zarr"
     calls = []
     real = sw.compute_chunk
@@ -72,18 +73,21 @@ def test_store_resumes_an_interrupted_sweep_without_recomputing(tmp_path, monkey
 
     monkeypatch.setattr(sw, "compute_chunk", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        sweep(BASE, grid=GRID, task=TASK, batch=2, store=store)
+        sweep(BASE, grid=grid, task=TASK, batch=4, store=store)
     part = open_sweep(store)
-    assert list(part.status.values) == [OK, OK, 0, 0]  # the first chunk is complete, the second pending
+    assert list(part.status.values) == [OK] * 4 + [0] * 4  # the first chunk is complete, the second pending
     with pytest.raises(ej.ParameterError, match="resume"):
-        sweep(BASE, grid=GRID, task=TASK, batch=2, store=store)
+        sweep(BASE, grid=grid, task=TASK, batch=4, store=store)
     with pytest.raises(ej.ParameterError, match="same sweep"):
-        sweep(BASE, grid={**GRID, "radius": [2e-3, 7e-3]}, task=TASK, batch=2, store=store, resume=True)
+        sweep(BASE, grid={**grid, "radius": [2e-3, 7e-3]}, task=TASK, batch=4, store=store, resume=True)
     calls.clear()
     monkeypatch.setattr(sw, "compute_chunk", lambda t, c, b=None: (calls.append(len(c)), real(t, c, b))[1])
-    ds = sweep(BASE, grid=GRID, task=TASK, batch=2, store=store, resume=True)
-    assert calls == [2]  # only the missing chunk
-    _same(ds, reference)
+    ds = sweep(BASE, grid=grid, task=TASK, batch=4, store=store, resume=True)
+    assert calls == [4]  # only the missing chunk
+    assert np.all(ds.status.values == OK)
+    for i in range(8):
+        c = BASE.replace(hurst=float(ds["hurst"][i]), radius=float(ds["radius"][i]), load=float(ds["load"][i]))
+        np.testing.assert_allclose(ds.mu.values[i], np.asarray(ej.stribeck(c, SPEEDS, numerics=NUM).mu), rtol=1e-10)
 
 
 def test_a_failing_case_is_recorded_and_the_rest_complete():
@@ -110,6 +114,7 @@ def test_bad_sweeps_are_loud():
         StribeckTask([1.0, np.nan])
 
 
+@pytest.mark.slow  # compiling the vmapped transient march: ~80 s on 2 cores
 def test_transient_batch_equals_the_per_case_runs():
     task = TransientTask(ej.Sinus(1.0, 1.0), 0.05, times=11, numerics=NUM, max_steps=512)
     cases = [{"tau_contact": 1e6}, {"tau_contact": 3e6, "viscosity": 0.2}]
@@ -194,3 +199,22 @@ def test_slurm_cluster_job_script_shares_the_cache(tmp_path):
         c.close()
     assert "--cpus-per-task=4" in script and "-p batch" in script
     assert f"export EHL_JAX_CACHE={tmp_path}" in script and "dask_worker" in script
+
+
+def test_cli_sweep_and_sweep_plot(tmp_path, reference):
+    """The CLI's sweep of GRID (the TOML spec reads the same task) equals the per-case loop; --resume of a complete
+    store computes nothing; sweep-plot draws the three maps; a bad spec is one line, exit 2."""
+    from ehl_jax.cli import main
+
+    spec = tmp_path / "map.toml"
+    spec.write_text('case = "default"\nbatch = 4\n[grid]\nhurst = [0.8, 0.6]\nradius = [2e-3, 6e-3]\n'
+                    '[task]\nkind = "stribeck"\nspeeds = "1e-5:1:6"\ncells = 80\n')
+    store = tmp_path / "map.zarr"
+    assert main(["-q", "sweep", str(spec), "--out", str(store)]) == 0
+    _same(open_sweep(store), reference)
+    assert main(["-q", "sweep", str(spec), "--out", str(store), "--resume"]) == 0
+    assert main(["-q", "sweep", str(spec), "--out", str(store)]) == 2  # exists: needs --resume or --overwrite
+    assert main(["-q", "sweep-plot", str(store), "--out", str(tmp_path / "map.png")]) == 0
+    assert (tmp_path / "map.png").stat().st_size > 0
+    spec.write_text('case = "default"\n[grid]\nradius = [2e-3]\n[task]\nkind = "stribek"\n')
+    assert main(["-q", "sweep", str(spec), "--out", str(tmp_path / "x.zarr")]) == 2

@@ -576,6 +576,33 @@ def test_graph_engine_matches_python_engine():
     assert gr.n_points == gr.t.size and 0.5 < gr.steps / py.steps < 2.0
 
 
+def test_a_run_the_compiled_march_cannot_finish_goes_to_the_python_engine(monkeypatch):
+    """With the engine left to choose, a ConvergenceError of the compiled march hands the run to the Python
+    engine (its own step control and repairs): the answer is the Python engine's; if that fails too, the error
+    reports both. The march's failure is simulated."""
+    from ehl_jax.errors import ConvergenceError
+    from ehl_jax.solvers.transient import _graph
+
+    def fails(*a, **k):
+        raise ConvergenceError("transient step did not converge at t = 0.1 s (simulated)", time=0.1, speed=0.5)
+
+    monkeypatch.setattr(_graph, "transient_graph", fails)
+    T = 0.05
+    auto = transient(DEFAULT, Sinus(1.0, 1.0), T, numerics=NUM, error_check=False)
+    py = transient(DEFAULT, Sinus(1.0, 1.0), T, numerics=NUM, error_check=False, engine="python")
+    np.testing.assert_array_equal(np.asarray(auto.mu), np.asarray(py.mu))
+    with pytest.raises(ConvergenceError, match="simulated"):  # asked for by name: no second engine
+        transient(DEFAULT, Sinus(1.0, 1.0), T, numerics=NUM, engine="graph")
+    def python_fails(self, *a, **k):
+        raise ConvergenceError("transient step did not converge at t = 0.2 s (simulated too)", time=0.2)
+
+    monkeypatch.setattr(_driver._Runner, "march", python_fails)
+    with pytest.raises(ConvergenceError) as e:
+        transient(DEFAULT, Sinus(1.0, 1.0), T, numerics=NUM, error_check=False)
+    assert "[the compiled march]" in str(e.value) and "[the Python engine, tried next]" in str(e.value)
+    assert e.value.info["time"] == 0.1 and "python_engine" in e.value.info
+
+
 @pytest.mark.slow  # the Python engine's repair path (the default engine's: test_transient_graph.py)
 def test_failed_step_is_repaired_or_reported(monkeypatch):
     """A step whose Newton solve fails is re-solved with sub-steps; if those fail, ConvergenceError names the time,

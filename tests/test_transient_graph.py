@@ -69,17 +69,14 @@ def test_graph_engine_bad_input_and_limits_are_loud():
 def test_graph_step_that_cannot_converge_is_reported():
     """One Newton iteration per attempt cannot reach the squeeze-film pressure from a pressure-free film (the load
     balance is algebraic): every sub-step fails, and ConvergenceError names the time, the speed and the residuals
-    (never NaN output, never a partial result). With the engine left to choose, the Python engine's repairs are
-    tried next and the error reports both."""
+    (never NaN output, never a partial result)."""
     rigid = ej.Case(radius=0.01, load=100.0, youngs_modulus=1e12, poisson_ratio=0.0, viscosity=0.1,
                     tau_contact=0.0, h_rms=1e-9)
     with pytest.raises(ej.ConvergenceError) as e:
         transient(rigid, Constant(0.0), 0.02, initial=2e-6, numerics=ej.Numerics(n_cells=80, max_iter=1),
-                  error_check=False)
+                  error_check=False, engine="graph")
     msg = str(e.value)
     assert "t = " in msg and "v = " in msg and "residuals" in msg and "engine 'graph'" in msg
-    assert "[the compiled march]" in msg and "[the Python engine, tried next]" in msg
-    assert "python_engine" in e.value.info
     info = e.value.info
     assert 0 < info["time"] <= 0.02 and info["speed"] == 0.0 and len(info["residuals"]) == 3
     assert np.all(np.isfinite(info["residuals"]))
