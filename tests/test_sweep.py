@@ -24,6 +24,9 @@ SPEEDS = np.geomspace(1e-5, 1.0, 6)
 TASK = StribeckTask(SPEEDS, NUM)
 #: two spectral shapes and two radii in one batch: the tables are data, so one program serves both shapes
 GRID = {"hurst": [0.8, 0.6], "radius": [2e-3, 6e-3]}
+#: eight cases: two chunks of the batch shape (4) compiled by the first test, which the persistent compilation
+#: cache then serves to the subprocess and the Dask workers too
+GRID8 = {**GRID, "load": [100.0, 150.0]}
 
 pytestmark = pytest.mark.xdist_group("sweep")
 
@@ -36,6 +39,17 @@ def reference():
         for r in GRID["radius"]:
             res = ej.stribeck(BASE.replace(hurst=h, radius=r), SPEEDS, numerics=NUM)
             out.append({k: np.asarray(getattr(res, k)) for k in TASK.outputs})
+    return out
+
+
+@pytest.fixture(scope="module")
+def reference8(reference):
+    out = []
+    for h in GRID8["hurst"]:
+        for r in GRID8["radius"]:
+            for w in GRID8["load"]:
+                res = ej.stribeck(BASE.replace(hurst=h, radius=r, load=w), SPEEDS, numerics=NUM)
+                out.append({k: np.asarray(getattr(res, k)) for k in TASK.outputs})
     return out
 
 
@@ -57,10 +71,10 @@ def test_batch_equals_the_per_case_loop(reference):
     assert ds.mu.attrs.get("units") == "-" and ds.min_gap.attrs.get("units") == "m"
 
 
-def test_store_resumes_an_interrupted_sweep_without_recomputing(tmp_path, monkeypatch, reference):
+def test_store_resumes_an_interrupted_sweep_without_recomputing(tmp_path, monkeypatch, reference8):
     import ehl_jax.sweeps as sw
 
-    grid = {**GRID, "load": [100.0, 150.0]}  # 8 cases in two chunks of 4 (the batch shape compiled above)
+    grid = GRID8
     store = tmp_path / "s.zarr"
     calls = []
     real = sw.compute_chunk
@@ -84,10 +98,7 @@ def test_store_resumes_an_interrupted_sweep_without_recomputing(tmp_path, monkey
     monkeypatch.setattr(sw, "compute_chunk", lambda t, c, b=None: (calls.append(len(c)), real(t, c, b))[1])
     ds = sweep(BASE, grid=grid, task=TASK, batch=4, store=store, resume=True)
     assert calls == [4]  # only the missing chunk
-    assert np.all(ds.status.values == OK)
-    for i in range(8):
-        c = BASE.replace(hurst=float(ds["hurst"][i]), radius=float(ds["radius"][i]), load=float(ds["load"][i]))
-        np.testing.assert_allclose(ds.mu.values[i], np.asarray(ej.stribeck(c, SPEEDS, numerics=NUM).mu), rtol=1e-10)
+    _same(ds, reference8)
 
 
 def test_a_failing_case_is_recorded_and_the_rest_complete():
@@ -134,20 +145,21 @@ _TWO_DEVICES = textwrap.dedent("""
     assert len(jax.local_devices()) == 2, jax.local_devices()
     grid = json.loads(sys.argv[1])
     ds = sweep(ej.Case.preset("default"), grid=grid,
-               task=StribeckTask(np.geomspace(1e-5, 1.0, 6), ej.Numerics(n_cells=80)), batch=4)
+               task=StribeckTask(np.geomspace(1e-5, 1.0, 6), ej.Numerics(n_cells=80)), batch=8)
     print(json.dumps({"mu": ds.mu.values.tolist(), "status": ds.status.values.tolist(),
                       "alone": ds.alone.values.tolist()}))
 """)
 
 
-def test_two_emulated_devices_equal_one(reference):
+def test_two_emulated_devices_equal_one(reference8):
+    """A batch of 8 split over two devices (4 each, the batch shape already compiled and cached)."""
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
-    out = subprocess.run([sys.executable, "-c", _TWO_DEVICES, json.dumps(GRID)], env=env, capture_output=True,
+    out = subprocess.run([sys.executable, "-c", _TWO_DEVICES, json.dumps(GRID8)], env=env, capture_output=True,
                          text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]
     got = json.loads(out.stdout.strip().splitlines()[-1])
-    assert got["status"] == [OK] * 4 and not any(got["alone"])
-    for i, ref in enumerate(reference):
+    assert got["status"] == [OK] * 8 and not any(got["alone"])
+    for i, ref in enumerate(reference8):
         np.testing.assert_allclose(got["mu"][i], ref["mu"], rtol=1e-10)
 
 
@@ -160,9 +172,9 @@ def cluster():
             yield c, client
 
 
-def test_local_cluster_equals_in_process_and_survives_a_killed_worker(cluster, tmp_path, reference):
+def test_local_cluster_equals_in_process_and_survives_a_killed_worker(cluster, tmp_path, reference, reference8):
     c, client = cluster
-    ds = sweep(BASE, grid=GRID, task=TASK, batch=2, client=client)
+    ds = sweep(BASE, grid=GRID, task=TASK, batch=4, client=client)
     _same(ds, reference)
     # a worker killed while the sweep runs: its chunk is recomputed elsewhere, every case stored once
     import ehl_jax.sweeps as sw
@@ -181,11 +193,11 @@ def test_local_cluster_equals_in_process_and_survives_a_killed_worker(cluster, t
 
     sw._store.write = write_then_kill
     try:
-        ds2 = sweep(BASE, grid=GRID, task=TASK, batch=2, client=client, store=store)
+        ds2 = sweep(BASE, grid=GRID8, task=TASK, batch=4, client=client, store=store)
     finally:
         sw._store.write = real_done
-    assert sorted(written) == [0, 2]  # every chunk once
-    _same(ds2, reference)
+    assert sorted(written) == [0, 4]  # every chunk once
+    _same(ds2, reference8)
 
 
 def test_slurm_cluster_job_script_shares_the_cache(tmp_path):
