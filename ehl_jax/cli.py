@@ -646,7 +646,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     say = Progress(args.quiet)
     spec = read_spec(args.spec)
     ds = sweep(spec.base, grid=spec.grid, cases=spec.cases, task=spec.task, store=args.out, resume=args.resume,
-               overwrite=args.overwrite, batch=spec.batch, scheduler=args.scheduler, progress=not args.quiet)
+               overwrite=args.overwrite, batch=spec.batch, chunk=spec.chunk, scheduler=args.scheduler, progress=not args.quiet)
     failed = int((ds.status.values == FAILED).sum())
     say(f"wrote {args.out}: {ds.sizes['case']} cases, {failed} failed"
         + (f" (first: case {int(np.argmax(ds.status.values == FAILED))}: "

@@ -87,16 +87,16 @@ def test_store_resumes_an_interrupted_sweep_without_recomputing(tmp_path, monkey
 
     monkeypatch.setattr(sw, "compute_chunk", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        sweep(BASE, grid=grid, task=TASK, batch=4, store=store)
+        sweep(BASE, grid=grid, task=TASK, batch=4, chunk=4, store=store)
     part = open_sweep(store)
     assert list(part.status.values) == [OK] * 4 + [0] * 4  # the first chunk is complete, the second pending
     with pytest.raises(ej.ParameterError, match="resume"):
-        sweep(BASE, grid=grid, task=TASK, batch=4, store=store)
+        sweep(BASE, grid=grid, task=TASK, batch=4, chunk=4, store=store)
     with pytest.raises(ej.ParameterError, match="same sweep"):
-        sweep(BASE, grid={**grid, "radius": [2e-3, 7e-3]}, task=TASK, batch=4, store=store, resume=True)
+        sweep(BASE, grid={**grid, "radius": [2e-3, 7e-3]}, task=TASK, batch=4, chunk=4, store=store, resume=True)
     calls.clear()
     monkeypatch.setattr(sw, "compute_chunk", lambda t, c, b=None: (calls.append(len(c)), real(t, c, b))[1])
-    ds = sweep(BASE, grid=grid, task=TASK, batch=4, store=store, resume=True)
+    ds = sweep(BASE, grid=grid, task=TASK, batch=4, chunk=4, store=store, resume=True)
     assert calls == [4]  # only the missing chunk
     _same(ds, reference8)
 
@@ -193,7 +193,7 @@ def test_local_cluster_equals_in_process_and_survives_a_killed_worker(cluster, t
 
     sw._store.write = write_then_kill
     try:
-        ds2 = sweep(BASE, grid=GRID8, task=TASK, batch=4, client=client, store=store)
+        ds2 = sweep(BASE, grid=GRID8, task=TASK, batch=4, chunk=4, client=client, store=store)
     finally:
         sw._store.write = real_done
     assert sorted(written) == [0, 4]  # every chunk once

@@ -1,7 +1,7 @@
 """Design maps at scale: one task (a Stribeck curve, a transient, a user function) over many cases.
 
 ``ej.sweep(base, grid={"radius": [...], "h_rms": [...]}, task=ej.StribeckTask(speeds))`` runs the full factorial
-(or ``cases=[{...}, ...]``, a list of changes or of Cases). Cases are cut into chunks of ``batch`` cases; within a
+(or ``cases=[{...}, ...]``, a list of changes or of Cases). Cases are cut into chunks (store writes, Dask tasks); within a
 chunk, cases of one structure (static fields and table shapes; every spectral shape has the same) run as one
 ``jax.vmap``-ped compiled program, split along the case axis over all local devices (one CPU, several CPU devices,
 or GPUs: each device runs its share as its own batch, all dispatched at once). Results form an ``xarray.Dataset`` (see :mod:`._store`), written chunk by chunk to
@@ -83,16 +83,19 @@ def _meta(task, base, params, grid, n) -> dict:
 
 
 def sweep(base_case, grid: Mapping | None = None, cases: Sequence | None = None, task=None, *, store=None,
-          resume: bool = False, overwrite: bool = False, batch: int = 32, client=None, scheduler: str | None = None,
-          progress: bool | None = None):
+          resume: bool = False, overwrite: bool = False, batch: int | None = None, chunk: int | None = None,
+          client=None, scheduler: str | None = None, progress: bool | None = None):
     """Run ``task`` for every case; returns the ``xarray.Dataset`` of the sweep (see the module docstring).
 
     ``base_case``: the :class:`~ehl_jax.Case` the changes apply to. ``grid``: ``{field: [values]}``, full factorial
     in the dict's order (``as_grid(ds)`` reshapes the result onto it); or ``cases``: a list of ``{field: value}``
     changes (or of Cases). ``task``: :class:`StribeckTask`, :class:`TransientTask` or :class:`FunctionTask`.
     ``store``: a Zarr path written chunk by chunk; an existing one needs ``resume=True`` (continue: only cases
-    still pending are computed, and the sweep must be the same) or ``overwrite=True``. ``batch``: cases per chunk
-    and per compiled batch. ``client``/``scheduler``: run the chunks on Dask workers. ``progress``: a bar over
+    still pending are computed, and the sweep must be the same) or ``overwrite=True``. ``batch``: cases per
+    compiled (vmapped) batch; default 32 on an accelerator and 1 on a CPU, where a vmapped batch runs its Newton
+    loops until its slowest member converges and gains nothing from width (benchmarks/sweep.py: 2.2 curves/s at
+    batch 1, 1.3 at batch 16, 320 cells on 2 cores). ``chunk``: cases per store write and per Dask task (default
+    max(batch, 16)), a multiple of ``batch``. ``client``/``scheduler``: run the chunks on Dask workers. ``progress``: a bar over
     cases (default: on a terminal).
     """
     import xarray as xr  # noqa: F401 - the result type; fail early where it is missing
@@ -101,12 +104,19 @@ def sweep(base_case, grid: Mapping | None = None, cases: Sequence | None = None,
 
     if task is None:
         raise ParameterError("task", None, "", "StribeckTask, TransientTask or FunctionTask")
+    if batch is None:
+        import jax
+
+        batch = 1 if jax.default_backend() == "cpu" else 32
     if not (isinstance(batch, (int, np.integer)) and batch >= 1):
         raise ParameterError("batch", batch, "", "an integer >= 1")
+    chunk = max(int(batch), 16) if chunk is None else chunk
+    if not (isinstance(chunk, (int, np.integer)) and chunk >= 1 and chunk % batch == 0):
+        raise ParameterError("chunk", chunk, "", f"a positive multiple of batch = {batch}")
     objs, params, grid_out = _cases(base_case, grid, cases)
     n = len(objs)
     meta = _meta(task, base_case, params, grid_out, n)
-    ds, enc = _store.skeleton(task, params, meta, batch)
+    ds, enc = _store.skeleton(task, params, meta, chunk)
     todo = np.ones(n, bool)
     if store is not None:
         path = Path(store)
@@ -117,7 +127,7 @@ def sweep(base_case, grid: Mapping | None = None, cases: Sequence | None = None,
             raise ParameterError("store", str(path), "", "a new path, or resume=True / overwrite=True")
         else:
             _store.create(path, ds, enc)
-    chunks = [(a, list(range(a, min(a + batch, n)))) for a in range(0, n, batch)]
+    chunks = [(a, list(range(a, min(a + chunk, n)))) for a in range(0, n, chunk)]
     chunks = [(a, idx) for a, idx in chunks if todo[idx].any()]
 
     def done(a, result):
@@ -142,7 +152,7 @@ def sweep(base_case, grid: Mapping | None = None, cases: Sequence | None = None,
 def _bar(progress, total, initial):
     import sys
 
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     disable = (not sys.stderr.isatty()) if progress is None else not progress
     return tqdm(total=total, initial=initial, unit="case", desc="ehl-jax sweep", disable=disable)

@@ -3,7 +3,8 @@
 ::
 
     case = "default"                  # a preset or a case TOML (relative to this file)
-    batch = 32                        # cases per chunk and per compiled batch
+    batch = 32                        # cases per compiled batch (default: 1 on a CPU, 32 on an accelerator)
+    chunk = 64                        # cases per store write / Dask task (default max(batch, 16))
     [grid]                            # full factorial (or: cases = [{radius = 2e-3}, {radius = 4e-3, h_rms = 1e-6}])
     radius = [2e-3, 4e-3, 8e-3]       # SI units, as the Case fields
     h_rms = [0.3e-6, 1e-6, 3e-6]
@@ -24,7 +25,7 @@ import numpy as np
 
 from ..errors import InputFileError, ParameterError
 
-TOP_KEYS = ("case", "batch", "grid", "cases", "task")
+TOP_KEYS = ("case", "batch", "chunk", "grid", "cases", "task")
 TASK_KEYS = {"stribeck": ("kind", "speeds", "cells"),
              "transient": ("kind", "kinematics", "t_end", "times", "cells", "max_steps")}
 
@@ -35,7 +36,8 @@ class SweepSpec:
     task: object
     grid: dict | None
     cases: list | None
-    batch: int
+    batch: int | None
+    chunk: int | None
 
 
 def read_spec(path) -> SweepSpec:
@@ -84,7 +86,8 @@ def read_spec(path) -> SweepSpec:
     except ParameterError as e:
         raise InputFileError(f"{path}: [task] {e}") from None
     grid, cases = data.get("grid"), data.get("cases")
-    batch = data.get("batch", 32)
-    if not isinstance(batch, int) or batch < 1:
-        raise InputFileError(f"{path}: batch must be an integer >= 1, got {batch!r}")
-    return SweepSpec(base=base, task=task, grid=grid, cases=cases, batch=batch)
+    batch, chunk = data.get("batch"), data.get("chunk")
+    for key, v in (("batch", batch), ("chunk", chunk)):
+        if v is not None and (not isinstance(v, int) or v < 1):
+            raise InputFileError(f"{path}: {key} must be an integer >= 1, got {v!r}")
+    return SweepSpec(base=base, task=task, grid=grid, cases=cases, batch=batch, chunk=chunk)
