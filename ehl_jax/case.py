@@ -70,6 +70,8 @@ class _ShapeInTables:
         return (_ShapeInTables, ())
 
     def __getattr__(self, name):
+        if name.startswith("__"):  # protocol lookups (copy, pickle) keep their AttributeError meaning
+            raise AttributeError(name)
         from .errors import EhlError
 
         raise EhlError(f"internal: the solvers' case has no spectrum (its shape is in the tables); asked for {name!r}")
