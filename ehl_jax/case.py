@@ -195,13 +195,7 @@ class Case(eqx.Module):
     def from_toml(cls, path: str | Path) -> "Case":
         """Read a flat TOML case file in SI units: optional ``preset = "NAME"`` then any field by name."""
         path = Path(path)
-        try:
-            data = tomllib.loads(path.read_text())
-        except FileNotFoundError:
-            raise InputFileError(f"{path}: case file not found") from None
-        except tomllib.TOMLDecodeError as e:
-            raise InputFileError(f"{path}: malformed TOML: {e}") from None
-        return cls.from_dict(data, source=str(path))
+        return cls.from_dict(read_toml(path, "case"), source=str(path))
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "case") -> "Case":
@@ -243,6 +237,17 @@ class Case(eqx.Module):
         if self.psd is not None:
             d["psd"] = {"q": self.psd.q.tolist(), "C": self.psd.C_values.tolist()}
         return d
+
+
+def read_toml(path: Path, what: str) -> dict:
+    """The table of a TOML file; a missing or malformed file is an InputFileError naming it (``what``: the kind
+    of file, for the message)."""
+    try:
+        return tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise InputFileError(f"{path}: {what} file not found") from None
+    except tomllib.TOMLDecodeError as e:
+        raise InputFileError(f"{path}: malformed TOML: {e}") from None
 
 
 #: case-file keys that give a measured or tabulated spectrum (the shape; h_rms, if given, rescales it)

@@ -144,9 +144,9 @@ def fit_self_affine(psd: Tabulated, q_min: float | None = None, q_max: float | N
         "C0": C0 * math.sqrt(max(cov[0, 0], 0.0)),
         "h_rms": math.sqrt(max(float(g @ cov @ g), 0.0)),
     }
+    fitted = psd.cut(q0, q1) if (q0 > psd.q_min or q1 < psd.q_max) else psd  # the measured range fitted
     return SelfAffineFit(
         hurst=H, q0=q0, qr=qr, q1=q1, h_rms=h, C0=C0, stderr=stderr,
         residual_rms=float(np.sqrt(np.mean(res(p) ** 2))), roll_off=roll_off,
-        measured_h_rms=psd.cut(q0, q1).h_rms if (q0 > psd.q_min or q1 < psd.q_max) else psd.h_rms,
-        measured_rms_slope=psd.cut(q0, q1).rms_slope if (q0 > psd.q_min or q1 < psd.q_max) else psd.rms_slope,
+        measured_h_rms=fitted.h_rms, measured_rms_slope=fitted.rms_slope,
     )

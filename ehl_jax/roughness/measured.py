@@ -118,7 +118,8 @@ def profile_to_isotropic(q, C1, smooth_decades: float = 0.15, tail_decades: floa
 
     Inverse Abel transform C(q) = −(1/π) ∫₀^∞ C₁′(q cosh t) dt, with C₁ interpolated as a power law between the
     given points and continued above q_max with the slope of the top ``tail_decades``. For a power law
-    C₁ ∝ q^(−1−2H) this is C = C₁/q · Γ(1+H)/(√π Γ(H+½)) exactly. Assumes an isotropic surface. The transform
+    C₁ ∝ q^(−1−2H) this is C = C₁/q · Γ(1+H)/(√π Γ(H+½)) exactly. Assumes an isotropic surface. Source: the
+    inverse of C₁(q_x) = ∫C(√(q_x² + q_y²)) dq_y (spec §4's definition of C integrated over q_y; units m³ → m⁴). The transform
     differentiates C₁, so the scatter of a measured profile spectrum is first smoothed in log-log by a local linear
     fit over ``smooth_decades`` (a Gaussian of that standard deviation; 0 switches it off; power laws are kept).
     """

@@ -24,17 +24,13 @@ STRIBECK_OUTPUTS = SCALARS
 TRANSIENT_OUTPUTS = ("speed", *SCALARS)
 
 
-def _pow2_at_least(n: int, lo: int = 8) -> int:
-    return max(lo, 1 << (int(n) - 1).bit_length())
-
-
 def _stribeck_one(case, tab, speeds, num: Numerics):
     """One case's plain continuation over ``speeds`` from its dry start: the concrete ``ej.stribeck`` without its
     repairs; the observables over the speeds and whether every speed converged."""
-    from ..solvers.steady import _march, _start
+    from ..solvers.steady import _march_padded, _start
 
     y0, ell0 = _start(case, tab, speeds[0], num)
-    obs, _, _, st, _ = _march(case, tab, speeds, y0, ell0, num=num)
+    obs, _, _, st, _ = _march_padded(case, tab, speeds, y0, ell0, num)  # padded as the concrete curve is
     return {k: obs[k] for k in STRIBECK_OUTPUTS}, jnp.all(st.converged)
 
 
@@ -74,13 +70,10 @@ class StribeckTask:
 
     def member(self):
         """The per-case function ``(case, tables) -> (observables, converged)`` that a batch vmaps."""
-        n = len(self.speeds)
-        sp = np.asarray(self.speeds + (self.speeds[-1],) * (_pow2_at_least(n) - n))  # one program per 2^k
-        num = self.numerics
+        sp, num = np.asarray(self.speeds), self.numerics
 
         def one(case, tab):
-            vals, ok = _stribeck_one(case, tab, jnp.asarray(sp), num)
-            return {k: v[:n] for k, v in vals.items()}, ok
+            return _stribeck_one(case, tab, jnp.asarray(sp), num)
 
         return one
 

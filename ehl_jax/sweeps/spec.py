@@ -17,7 +17,6 @@
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,17 +41,12 @@ class SweepSpec:
 
 def read_spec(path) -> SweepSpec:
     """Read a sweep TOML; every error names the file and the key."""
-    from ..case import Case
+    from ..case import Case, read_toml
     from ..line_contact.grid import Numerics
     from ._tasks import StribeckTask, TransientTask
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: sweep file not found") from None
-    except tomllib.TOMLDecodeError as e:
-        raise InputFileError(f"{path}: malformed TOML: {e}") from None
+    data = read_toml(path, "sweep")
     unknown = [k for k in data if k not in TOP_KEYS]
     if unknown:
         raise InputFileError(f"{path}: unknown key {unknown[0]!r}; valid keys: {', '.join(TOP_KEYS)}")
