@@ -1,4 +1,4 @@
-"""Fitting benchmark (issue 5): a two-parameter fit (τ1, h_rms) to a 30-point Stribeck curve and to a ramp
+"""Fitting benchmark: a two-parameter fit (τ1, h_rms) to a 30-point Stribeck curve and to a ramp
 start-up, each from data of a known case with 2 % noise and a start 2× off; iterations; the cost of one
 gradient (forward-mode Jacobian of the residuals, and a reverse-mode gradient of the loss) relative to one
 forward run. Prints a table and writes fit.json.

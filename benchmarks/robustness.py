@@ -1,4 +1,4 @@
-"""Robustness benchmark (issue 13): random realistic cases, a steady Stribeck curve and a transient each.
+"""Robustness benchmark: random realistic cases, a steady Stribeck curve and a transient each.
 
 Cases are drawn (seeded) from the ranges a tribologist brings: R 1–50 mm, w 10–3000 N/m, E 1–100 MPa
 (ν = 0.5) or 1–210 GPa (ν = 0.3), η 1e-3–1 Pa·s, τ1 0.1–10 MPa, h_rms 3 nm–5 µm (log-uniform), three spectral

@@ -1,4 +1,4 @@
-"""Stribeck-curve benchmark (issue 3): compile time, 60-speed wall time, Newton iterations per speed and the cost
+"""Stribeck-curve benchmark: compile time, 60-speed wall time, Newton iterations per speed and the cost
 of one gradient of Σμ with respect to (τ1, η, h_rms), at the default grid and 2× and 4× the nodes.
 Prints a table and writes stribeck.json."""
 

@@ -1,4 +1,4 @@
-"""Sweep throughput (issue 15): Stribeck curves per second against the batch size, through ``ej.sweep``'s batch
+"""Sweep throughput: Stribeck curves per second against the batch size, through ``ej.sweep``'s batch
 program (one compiled ``jax.vmap`` per batch size, sharded over the local devices), after compiling.
 
 Cases: the ``default`` preset with h_rms log spaced over 0.3–3 µm (one spectral shape) at ``--cells`` cells and

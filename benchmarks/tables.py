@@ -1,4 +1,4 @@
-"""Table build, cached load and interpolant call times (issue 2). Prints a table and writes tables.json."""
+"""Table build, cached load and interpolant call times. Prints a table and writes tables.json."""
 
 import os
 import sys

@@ -1,4 +1,4 @@
-"""Transient benchmark (issue 4): compile time, wall time, steps and Newton iterations of the seed's Fig. 9 sinus
+"""Transient benchmark: compile time, wall time, steps and Newton iterations of the seed's Fig. 9 sinus
 run (two periods, h_rms = 1 µm) and Fig. 7 ramp run (t0 = 2 ms, the whole 12.3 s history), at the default time
 settings and refined (every step halved: ``refine_grid`` of the default run's nodes, so μ is compared at the same
 times), and the time of one reverse-mode gradient of mean μ over the Fig. 9 run with respect to (τ1, η, h_rms).

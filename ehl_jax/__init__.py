@@ -28,14 +28,14 @@ __all__ = [
     "EhlError", "ParameterError", "InputFileError", "ConvergenceError", "ValidityWarning", "__version__",
 ]
 
-# fitting to rig data and gradient-based design (issue 5)
-from .fitting import FitResult, RigData, StribeckData, TimeSeriesData, fit, load_rig_data  # noqa: E402
+# fitting to rig data and gradient-based design
+from .fitting import FitResult, FitWarning, RigData, StribeckData, TimeSeriesData, fit, load_rig_data  # noqa: E402
 from .fitting.design import Constraint, DesignResult, optimize_design  # noqa: E402
 
-__all__ += ["fit", "FitResult", "load_rig_data", "RigData", "StribeckData", "TimeSeriesData", "optimize_design",
-            "Constraint", "DesignResult"]
+__all__ += ["fit", "FitResult", "FitWarning", "load_rig_data", "RigData", "StribeckData", "TimeSeriesData",
+            "optimize_design", "Constraint", "DesignResult"]
 
-# design maps at scale: one task over many cases (issue 15)
+# design maps at scale: one task over many cases
 from .sweeps import FunctionTask, StribeckTask, TransientTask, as_grid, open_sweep, sweep  # noqa: E402
 
 __all__ += ["sweep", "StribeckTask", "TransientTask", "FunctionTask", "open_sweep", "as_grid"]

@@ -229,6 +229,36 @@ class Case(eqx.Module):
             return cls.from_toml(spec)
         raise ParameterError("case", spec, "", f"a preset ({', '.join(sorted(PRESETS))}) or a .toml file")
 
+    def to_toml(self, header: str = "") -> str:
+        """The case as a TOML case file (every field by name, SI units, a comment with unit and meaning per line)
+        that :meth:`from_toml` reads back to an equal Case; a tabulated spectrum is written inline as
+        ``psd = {q = [...], C = [...]}``. ``header``: comment lines put first."""
+
+        def num(v: float) -> str:  # the shortest form that reads back exactly; exponents outside 1e-3 ... 1e5
+            v = float(v)
+            r = repr(v)
+            if v != 0 and math.isfinite(v) and not (1e-3 <= abs(v) < 1e5):
+                for digits in range(1, 18):
+                    m, e = f"{v:.{digits - 1}e}".split("e")
+                    if float(f"{m}e{e}") == v:
+                        r = f"{m}e{int(e)}"
+                        break
+            return r if any(c in r for c in ".en") else r + ".0"
+
+        lines = [f"# {h}" if h else "#" for h in header.splitlines()] if header else []
+        lines.append(f"name = {_toml_string(self.name)}")
+        width = max(len(k) for k in (*FIELDS, *STATIC_FIELDS))
+        for k, (unit, meaning) in FIELDS.items():
+            lines.append(f"{k:<{width}} = {num(getattr(self, k)):<12}  # {unit}: {meaning}")
+        for k, (choices, meaning) in STATIC_FIELDS.items():
+            lines.append(f"{k:<{width}} = {_toml_string(getattr(self, k)):<12}  # {' | '.join(choices)}: {meaning}")
+        if self.psd is not None:
+            q = ", ".join(num(v) for v in np.asarray(self.psd.q))
+            c = ", ".join(num(v) for v in np.asarray(self.psd.C_values))
+            lines.append("# tabulated spectrum shape: q in rad/m, C in m^4 (rescaled to h_rms)")
+            lines.append(f"psd = {{ q = [{q}], C = [{c}] }}")
+        return "\n".join(lines) + "\n"
+
     def to_dict(self) -> dict:
         """Every parameter as plain Python values (for case.json)."""
         d = {k: float(getattr(self, k)) for k in FIELDS}
@@ -237,6 +267,10 @@ class Case(eqx.Module):
         if self.psd is not None:
             d["psd"] = {"q": self.psd.q.tolist(), "C": self.psd.C_values.tolist()}
         return d
+
+
+def _toml_string(s: str) -> str:
+    return '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
 def read_toml(path: Path, what: str) -> dict:

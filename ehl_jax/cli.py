@@ -2,11 +2,12 @@
 
 Usage::
 
-    ehl-jax presets
+    ehl-jax presets  [NAME [--toml]]
     ehl-jax tables   PRESET|CASE.toml --out DIR [--points N]
     ehl-jax stribeck PRESET|CASE.toml --out DIR [--speeds LO:HI:N] [--compare PRESET|CASE.toml ...] [--cells N]
     ehl-jax transient PRESET|CASE.toml --out DIR [--kinematics SPEC] [--t-end T] [--method M] [--dt-scale S]
     ehl-jax fit      DATA.csv [...] --case PRESET|CASE.toml --fit tau_contact,h_rms --out DIR (ehl_jax.fitting.command)
+    ehl-jax design   DESIGN.toml --out DIR [--cells N] [--max-iter N] [--method M] (ehl_jax.fitting.design_command)
     ehl-jax psd      TOPOGRAPHY [...] --out DIR [--unit U --size LX,LY] [--extend-q1 Q1 --hurst H]
     ehl-jax sweep    SPEC.toml --out STORE.zarr [--scheduler ADDRESS] [--resume]
     ehl-jax sweep-plot STORE.zarr [--x P --y P --speed V --out PNG]
@@ -228,16 +229,18 @@ def compute_table_rows(case, points: int, say: Progress) -> dict:
 def compute_stribeck(cases: Sequence, speeds: np.ndarray, numerics, say: Progress) -> list:
     """Stribeck curves of every case (all before anything is written). Raises ConvergenceError on failure,
     including non-finite output values."""
+    from ._compile_clock import Stopwatch
+
     results = []
-    jit_note = " (includes a JIT compile of up to a minute the first time in a process)"
+    note = " (a process's first curve builds the XLA programs first: tens of seconds on a cold cache)"
     for i, case in enumerate(cases):
         prepare_tables(case, say)
         say(
             f"Stribeck curve of {case.name!r}: {len(speeds)} speeds {speeds[0]:.3g} ... {speeds[-1]:.3g} m/s, "
-            f"{numerics.n_cells} cells{jit_note if i == 0 else ''} ..."
+            f"{numerics.n_cells} cells{note if i == 0 else ''} ..."
         )
-        t0 = time.perf_counter()
-        r = _solve_stribeck(case, speeds, numerics)
+        with Stopwatch("Stribeck curve", live=None if not say.quiet else False) as sw:
+            r = _solve_stribeck(case, speeds, numerics)
         rows = io.stribeck_rows(r)
         for col, v in rows.items():
             if not np.all(np.isfinite(v)):
@@ -246,7 +249,7 @@ def compute_stribeck(cases: Sequence, speeds: np.ndarray, numerics, say: Progres
                     f"non-finite {col} at speed v = {float(rows['speed_m_s'][k]):.6g} m/s (case {case.name!r})",
                     speed=float(rows["speed_m_s"][k]),
                 )
-        say(f"  done in {time.perf_counter() - t0:.1f} s")
+        say(f"  {sw.split()}")
         results.append(r)
     return results
 
@@ -300,17 +303,72 @@ def write_table_outputs(out: Path, case, rows: dict, say: Progress) -> list[str]
 
 # -- subcommands --------------------------------------------------------------------------------------------------
 def _configure_presets(p: argparse.ArgumentParser) -> None:
-    pass
+    p.add_argument("name", nargs="?", default=None, metavar="NAME",
+                   help="a case or transient preset: print its full description and values (default: list all)")
+    p.add_argument("--toml", action="store_true",
+                   help="with NAME: print the case as a TOML case file to copy and edit (ehl-jax ... CASE.toml)")
+
+
+#: the columns of the case-preset table: (header, field, scale to the shown unit)
+_PRESET_COLUMNS = (("R mm", "radius", 1e3), ("w N/m", "load", 1.0), ("E MPa", "youngs_modulus", 1e-6),
+                   ("eta Pa s", "viscosity", 1.0), ("tau1 MPa", "tau_contact", 1e-6), ("h_rms um", "h_rms", 1e6),
+                   ("H", "hurst", 1.0))
+
+
+def _table(rows: list[list[str]], header: list[str]) -> str:
+    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    return "\n".join(line.rstrip() for line in [fmt.format(*header), fmt.format(*("-" * w for w in widths)),
+                                                 *(fmt.format(*r) for r in rows)])
+
+
+def _first_sentence(text: str) -> str:
+    import re
+
+    first = re.split(r"(?<!Fig)(?<!Figs)\. ", text)[0].rstrip(".")
+    return first if len(first) <= 64 else first[:63].rstrip(" ,;") + "…"
 
 
 def cmd_presets(args: argparse.Namespace) -> int:
-    from .presets import describe
-    from .transient_presets import describe as describe_transient
+    from .case import Case
+    from .presets import PRESETS
+    from .transient_presets import PRESETS as TRANSIENT
 
-    for name, desc in describe():
-        print(f"{name}: {desc}")
-    for name, desc in describe_transient():
-        print(f"{name}: [transient] {desc}")
+    if args.name is None:
+        if args.toml:
+            raise ParameterError("--toml", True, "", "with a preset NAME ('ehl-jax presets NAME --toml')")
+        rows = [[name, p.title or _first_sentence(p.description),
+                 *(f"{float(p.fields[f]) * k:g}" for _, f, k in _PRESET_COLUMNS)] for name, p in PRESETS.items()]
+        print("case presets (ehl-jax tables|stribeck NAME ...):")
+        print(_table(rows, ["name", "summary", *(h for h, _, _ in _PRESET_COLUMNS)]))
+        rows = [[name, p.case, p.kinematics.describe(), f"{p.t_end:g}", _first_sentence(p.description)]
+                for name, p in TRANSIENT.items()]
+        print("\ntransient presets (ehl-jax transient NAME ...):")
+        print(_table(rows, ["name", "case", "kinematics", "t_end s", "summary"]))
+        print("\n'ehl-jax presets NAME' prints one in full; '--toml' prints a case preset as an editable TOML file.")
+        return EXIT_OK
+    if args.name in PRESETS:
+        case, desc, extra = Case.preset(args.name), PRESETS[args.name].description, ""
+    elif args.name in TRANSIENT:
+        tp = TRANSIENT[args.name]
+        case, desc = tp.load_case(), tp.description
+        extra = (f"kinematics: {tp.kinematics.describe()}\nt_end: {tp.t_end:g} s"
+                 + (f"\nwindow shown: {tp.window[0]:g} ... {tp.window[1]:g} s" if tp.window else "")
+                 + f"\ncase preset: {tp.case}" + (f" with {tp.case_overrides}" if tp.case_overrides else ""))
+    else:
+        raise ParameterError("preset", args.name, "", f"one of {', '.join([*PRESETS, *TRANSIENT])}")
+    if args.toml:
+        import textwrap
+
+        head = (f"ehl-jax case file from preset {args.name!r} (SI units); edit it and run e.g. 'ehl-jax stribeck "
+                f"THIS.toml --out DIR'.\n{desc}")
+        print(case.to_toml(header="\n".join(textwrap.fill(part, 110) for part in head.split("\n"))), end="")
+        return EXIT_OK
+    print(f"{args.name}: {desc}")
+    if extra:
+        print(extra)
+    print()
+    print(case.to_toml(), end="")
     return EXIT_OK
 
 
@@ -383,8 +441,10 @@ def transient_rows(result) -> dict:
 
 
 def resolve_transient(spec: str, kinematics: str | None, t_end: float | None):
-    """(case, kinematics, t_end, preset or None) from a transient preset name (``ehl-jax presets`` lists them) or
-    a case (preset name or TOML) plus ``--kinematics`` and ``--t-end``."""
+    """(case, kinematics, t_end, preset or None, note) from a transient preset name (``ehl-jax presets`` lists them)
+    or a case (preset name or TOML) plus ``--kinematics`` and ``--t-end``. Without ``--t-end`` the end is the
+    preset's, or the natural end of the kinematics (:meth:`~ehl_jax.kinematics.Kinematics.natural_end`: two periods
+    of a sinus, the end of the second ramp, back at rest); ``note`` says which (None when ``--t-end`` is given)."""
     from . import transient_presets as tp
     from .kinematics import parse_kinematics
 
@@ -392,19 +452,27 @@ def resolve_transient(spec: str, kinematics: str | None, t_end: float | None):
     if preset is not None:
         case = preset.load_case()
         kin = parse_kinematics(kinematics) if kinematics else preset.kinematics
-        te = preset.t_end if t_end is None else t_end
     else:
         case = load_case(spec)
         if not kinematics:
             raise ParameterError("--kinematics", None, "", "a SPEC like 'sinus:amplitude=1,frequency=1' (needed "
                                  f"unless the case is a transient preset: {', '.join(tp.PRESETS)})")
         kin = parse_kinematics(kinematics)
-        if t_end is None:
-            raise ParameterError("--t-end", None, "s", "a time > 0 (needed unless the case is a transient preset)")
+    note = None
+    if t_end is not None:
         te = t_end
+    elif preset is not None and not kinematics:
+        te, note = preset.t_end, f"t_end = {preset.t_end:g} s (the preset's)"
+    else:
+        natural = kin.natural_end()
+        if natural is None:
+            raise ParameterError("--t-end", None, "s", "a time > 0",
+                                 f"{type(kin).__name__} kinematics have no natural end; give --t-end")
+        te, why = natural
+        note = f"t_end = {te:g} s: {why} (--t-end not given)"
     if not (math.isfinite(float(te)) and float(te) > 0):
         raise ParameterError("--t-end", te, "s", "a finite time > 0")
-    return case, kin, float(te), preset
+    return case, kin, float(te), preset, note
 
 
 def compute_transient(case, kin, t_end, numerics, say: Progress, method: str = "cn", dt_scale: float = 1.0,
@@ -415,17 +483,19 @@ def compute_transient(case, kin, t_end, numerics, say: Progress, method: str = "
     prepare_tables(case, say)
     lo, hi = window or (0.0, t_end)
     snaps = np.linspace(lo, hi, DEFAULT_SNAPSHOTS) if snapshots is None else np.asarray(snapshots, dtype=float)
+    from ._compile_clock import Stopwatch
+
     say(f"transient of {case.name!r}: {kin.describe()}, t_end = {t_end:g} s, {numerics.n_cells} cells, method "
-        f"{method} (includes a JIT compile of up to a minute the first time in a process) ...")
-    t0 = time.perf_counter()
-    r = transient(case, kin, t_end, numerics=numerics, method=method, dt_scale=dt_scale, snapshots=snaps,
-                  progress=progress)
+        f"{method} (a process's first run builds the XLA programs first: tens of seconds on a cold cache) ...")
+    with Stopwatch("transient", live=False) as sw:  # its progress bar follows the simulated time
+        r = transient(case, kin, t_end, numerics=numerics, method=method, dt_scale=dt_scale, snapshots=snaps,
+                      progress=progress)
     for col, v in transient_rows(r).items():
         if not np.all(np.isfinite(v)):
             k = int(np.flatnonzero(~np.isfinite(v))[0])
             raise ConvergenceError(f"non-finite {col} at t = {r.t[k]:.6g} s (case {case.name!r})", time=float(r.t[k]))
     err = r.error_estimate
-    say(f"  done in {time.perf_counter() - t0:.1f} s: {r.steps} steps, {r.newton_iterations} Newton iterations"
+    say(f"  {sw.split()}; {r.steps} steps, {r.newton_iterations} Newton iterations"
         + (f", estimated time error of mu {100 * err['mu_rel']:.2g} % of max|mu|" if err else ""))
     return r
 
@@ -535,7 +605,9 @@ def cmd_transient(args: argparse.Namespace) -> int:
     _check_cells(args.cells)
     if not (math.isfinite(args.dt_scale) and args.dt_scale > 0):
         raise ParameterError("--dt-scale", args.dt_scale, "", "a finite number > 0")
-    case, kin, t_end, preset = resolve_transient(args.case, args.kinematics, args.t_end)
+    case, kin, t_end, preset, note = resolve_transient(args.case, args.kinematics, args.t_end)
+    if note:
+        say(note)
     out = _out_dir(args.out)
     num = _numerics(args.cells)
     window = preset.window if (preset is not None and args.t_end is None and not args.kinematics) else None
@@ -695,6 +767,23 @@ def cmd_fit(args: argparse.Namespace) -> int:
 
 COMMANDS["fit"] = Command("fit case parameters (e.g. tau_contact, h_rms) to rig data (fit.json + fit.png)",
                           _configure_fit, cmd_fit)
+
+
+# -- design (implemented in ehl_jax.fitting.design_command) --------------------------------------------------------
+def _configure_design(p: argparse.ArgumentParser) -> None:
+    from .fitting.design_command import configure
+
+    configure(p)
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from .fitting.design_command import run
+
+    return run(args)
+
+
+COMMANDS["design"] = Command("gradient-based design of case fields under constraints from a TOML spec "
+                             "(design.json + design.png)", _configure_design, cmd_design)
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:

@@ -69,7 +69,7 @@ TRANSIENT_PRESET = "fig9-sinus-1um"
 def step_transient(ctx: DemoContext) -> None:
     """The seed's Fig. 9 sinus run (h_rms = 1 µm, 1 m/s, 1 Hz, two periods from the rough-Hertz state):
     transient.csv, fields.npz, transient.png."""
-    case, kin, t_end, _ = cli.resolve_transient(TRANSIENT_PRESET, None, None)
+    case, kin, t_end, _, _ = cli.resolve_transient(TRANSIENT_PRESET, None, None)
     result = cli.compute_transient(case, kin, t_end, ctx.numerics, ctx.say, progress=not ctx.say.quiet)
     ctx.files += cli.write_transient_outputs(ctx.out, case, result, ctx.say)
     ctx.record.update({k: {**v, "preset": TRANSIENT_PRESET, "case": case.name}

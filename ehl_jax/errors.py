@@ -14,12 +14,13 @@ class EhlError(Exception):
 
 
 class ParameterError(EhlError, ValueError):
-    """A parameter is outside its valid range."""
+    """A parameter is outside its valid range (or missing: ``value`` None reads "(not given)")."""
 
     def __init__(self, name: str, value, unit: str, valid: str, hint: str = ""):
         self.name, self.value, self.unit, self.valid = name, value, unit, valid
         u = f" {unit}" if unit and unit != "-" else ""
-        msg = f"invalid parameter {name} = {value!r}{u}; valid range: {valid}"
+        shown = "(not given)" if value is None else f"{value!r}{u}"
+        msg = f"invalid parameter {name} = {shown}; valid range: {valid}"
         if hint:
             msg += f" ({hint})"
         super().__init__(msg)

@@ -120,7 +120,7 @@ def write_csv(path: str | Path, columns: Sequence[str], data: Mapping[str, objec
     extra = [k for k in data if k not in columns]
     if missing or extra:
         raise ValueError(f"write_csv({Path(path).name}): missing columns {missing}, unexpected columns {extra}")
-    cols = [np.atleast_1d(np.asarray(data[c], dtype=float)) for c in columns]
+    cols = [np.atleast_1d(np.asarray(data[c], dtype=float)) + 0.0 for c in columns]  # + 0.0: no "-0" in the file
     for c, a in zip(columns, cols):
         if a.ndim != 1:
             raise ValueError(f"write_csv({Path(path).name}): column {c!r} is not 1-D (shape {a.shape})")

@@ -85,6 +85,12 @@ class Kinematics(eqx.Module):
         is always treated like a jump, since the initial state need not match v(0))."""
         return np.zeros(0)
 
+    def natural_end(self) -> tuple[float, str] | None:
+        """The end time (s) a run of this history has when none is given, with the reason in words (two periods
+        of a sinus, the end of the second ramp, back at rest, the last point); None where there is no natural end
+        (a constant speed, a user function)."""
+        return None
+
     def describe(self) -> str:
         fields = ", ".join(f"{k}={_fmt(getattr(self, k))}" for k in self.__dataclass_fields__ if k != "fn")
         return f"{type(self).__name__.lower()}:{fields}".replace(", ", ",")
@@ -125,6 +131,9 @@ class Sinus(Kinematics):
         k1 = math.floor((2 * math.pi * f * t_end + ph) / math.pi + 1e-12)
         ks = np.arange(k0, k1 + 1)
         return _clip((ks * math.pi - ph) / (2 * math.pi * f), t_end)
+
+    def natural_end(self):
+        return 2.0 / _f(self.frequency), "two periods (2/frequency)"
 
 
 
@@ -170,6 +179,9 @@ class MultiRamp(Kinematics):
         t1, t2 = _f(self.t1), _f(self.t2)
         return np.array([t1]) if t2 == t1 and _f(self.v_max) != 0 and 0 < t1 <= t_end else np.zeros(0)
 
+    def natural_end(self):
+        return _f(self.t3) + _f(self.t0), "the end of the second ramp (t3 + t0)"
+
 
 class AccelDecel(Kinematics):
     """v = a t up to v_max (at t_peak = v_max/a), then v_max − a(t − t_peak) down to 0 at 2 t_peak, then rest.
@@ -199,6 +211,8 @@ class AccelDecel(Kinematics):
         tp = _f(self.t_peak)
         return _clip([tp, 2 * tp], t_end)
 
+    def natural_end(self):
+        return 2.0 * _f(self.t_peak), "back at rest (2 |v_max| / acceleration)"
 
 
 class Piecewise(Kinematics):
@@ -244,6 +258,10 @@ class Piecewise(Kinematics):
         T, S = np.asarray(self.times), np.asarray(self.speeds)
         j = [T[k] for k in range(len(T) - 1) if T[k + 1] == T[k] and S[k + 1] != S[k] and 0 < T[k] <= t_end]
         return np.unique(np.asarray(j, dtype=float))
+
+    def natural_end(self):
+        last = float(np.asarray(self.times)[-1])
+        return (last, "the last point of the history") if last > 0 else None
 
 
 class Constant(Kinematics):

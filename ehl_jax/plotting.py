@@ -103,6 +103,14 @@ def _floor_log_axis(ax, arrays, decades: float = 12.0) -> None:
     ax.set_ylim(bottom=max(bottom, top * 10.0 ** (-decades)) / 2.0, top=top * 2.0)
 
 
+#: lower end of the minimum-gap axis of :func:`plot_transient_stribeck` (µm): in percolated full contact the mean
+#: gap falls to ~1e-60 m, which would stretch a log axis over 50 decades
+GAP_PLOT_FLOOR_UM = 1e-4
+#: the minimum-gap axis label of every figure (the CSV column min_gap_m: the smallest mean separation ū over x)
+GAP_LABEL = r"minimum gap min$_x\,\bar u$ ($\mu$m)"
+GAP_FLOOR_NOTE = rf"values below {GAP_PLOT_FLOOR_UM:g} $\mu$m drawn at {GAP_PLOT_FLOOR_UM:g} $\mu$m"
+
+
 def _speed_axis(speed) -> tuple[np.ndarray, str]:
     v = np.asarray(speed, dtype=float)
     if np.all(v > 0):
@@ -137,8 +145,8 @@ def plot_stribeck(results: Sequence[tuple[str, object]], path, title: str | None
     ax_mu.set_title(r"(a) $\mu$ (dashed: contact part)")
     ax_area.set_ylabel("contact area ratio")
     ax_area.set_title("(b) contact area")
-    ax_gap.set_ylabel(r"minimum gap ($\mu$m)")
-    ax_gap.set_title("(c) minimum separation")
+    ax_gap.set_ylabel(GAP_LABEL)
+    ax_gap.set_title("(c) minimum gap")
     ax_load.set_ylabel("solid load ratio")
     ax_load.set_title("(d) solid load")
     for ax in axes.flat:
@@ -191,7 +199,7 @@ def plot_transient(results: Sequence[tuple[str, object]], path, window=None, tit
     labels = [("(a) sliding speed", r"$v$ (m/s)"), ("(b) friction coefficient (dashed: contact part)", r"$\mu$"),
               ("(c) load carried by solid contact", "solid load ratio"), ("(d) relative contact area",
                                                                          "contact area ratio"),
-              ("(e) minimum separation", rf"min $\bar u$ ($\mu$m; floored at {GAP_PLOT_FLOOR_UM:g})")]
+              (f"(e) minimum gap ({GAP_FLOOR_NOTE})", GAP_LABEL)]
     for ax, (ttl, yl) in zip(axes, labels):
         ax.set_title(ttl, fontsize="medium", loc="left")
         ax.set_ylabel(yl)
@@ -219,11 +227,6 @@ def _arrows(ax, x, y, color, n=4):
             continue
         ax.annotate("", xy=(x[j], y[j]), xytext=(x[i], y[i]),
                     arrowprops=dict(arrowstyle="-|>", color=color, lw=1.2, mutation_scale=16))
-
-
-#: lower end of the minimum-gap axis of :func:`plot_transient_stribeck` (µm): in percolated full contact the mean
-#: gap falls to ~1e-60 m, which would stretch a log axis over 50 decades
-GAP_PLOT_FLOOR_UM = 1e-4
 
 
 def plot_transient_stribeck(results: Sequence[tuple[str, object]], path, steady=None, title: str | None = None):
@@ -256,8 +259,8 @@ def plot_transient_stribeck(results: Sequence[tuple[str, object]], path, steady=
     ax_mu.set_ylabel(r"friction coefficient $\mu$")
     ax_mu.set_title("(a) friction; arrows: time direction")
     ax_gap.set_xlabel(r"$\log_{10}|v|$ (m/s)")
-    ax_gap.set_ylabel(rf"minimum gap ($\mu$m; floored at {GAP_PLOT_FLOOR_UM:g})")
-    ax_gap.set_title("(b) minimum separation")
+    ax_gap.set_ylabel(GAP_LABEL)
+    ax_gap.set_title(f"(b) minimum gap ({GAP_FLOOR_NOTE})", fontsize="medium")
     for ax in (ax_mu, ax_gap):
         ax.grid(True, which="both", alpha=0.3)
     ax_mu.legend(fontsize="small")

@@ -10,8 +10,12 @@ from dataclasses import dataclass, field
 
 @dataclass(frozen=True)
 class Preset:
+    """A named case: the full ``description`` (sources and assumptions), the Case ``fields`` and a short ``title``
+    for listings."""
+
     description: str
     fields: dict = field(default_factory=dict)
+    title: str = ""
 
 
 _SEED3 = dict(
@@ -41,45 +45,56 @@ PRESETS: dict[str, Preset] = {
         "Seed §3 cylinder: R = 4 mm, E = 3 MPa, nu = 0.5, w = 100 N/m, eta = 0.1 Pa s, tau1 = 1 MPa, h_rms = 1 um,"
         " H = 0.8, qr = 3e5 1/m; q0 = 1e4 and q1 = 3e9 1/m assumed (not stated in the seed).",
         dict(_SEED3),
+        title="seed §3 soft cylinder, h_rms 1 um",
     ),
     "seed-3um": Preset(
         "Seed §3 cylinder with the rougher surface, h_rms = 3 um (same spectral shape; q0 = 1e4, q1 = 3e9 1/m assumed).",
         dict(_SEED3, h_rms=3e-6),
+        title="seed §3 cylinder, rougher (h_rms 3 um)",
     ),
     "ifas-R2.5mm-sf10": Preset(
-        "Seed Figs. 10, 12a: R = 2.5 mm, w = 777.5 N/m, sigma_f = 10 MPa." + _IFAS_NOTE, dict(_IFAS)
+        "Seed Figs. 10, 12a: R = 2.5 mm, w = 777.5 N/m, sigma_f = 10 MPa." + _IFAS_NOTE, dict(_IFAS),
+        title="IFAS rig, Figs. 10, 12a (printed spectrum)",
     ),
     "ifas-R2.5mm-sf1": Preset(
-        "Seed Fig. 12c: R = 2.5 mm, w = 777.5 N/m, sigma_f = 1 MPa." + _IFAS_NOTE, dict(_IFAS, tau_contact=1e6)
+        "Seed Fig. 12c: R = 2.5 mm, w = 777.5 N/m, sigma_f = 1 MPa." + _IFAS_NOTE, dict(_IFAS, tau_contact=1e6),
+        title="IFAS rig, Fig. 12c (printed spectrum)",
     ),
     "ifas-R2.5cm-sf10": Preset(
-        "Seed Figs. 11, 12b: R = 2.5 cm, w = 777.5 N/m, sigma_f = 10 MPa." + _IFAS_NOTE, dict(_IFAS, radius=2.5e-2)
+        "Seed Figs. 11, 12b: R = 2.5 cm, w = 777.5 N/m, sigma_f = 10 MPa." + _IFAS_NOTE, dict(_IFAS, radius=2.5e-2),
+        title="IFAS rig, Figs. 11, 12b (printed spectrum)",
     ),
     "ifas-R2.5cm-sf1": Preset(
         "Seed Fig. 12d: R = 2.5 cm, w = 777.5 N/m, sigma_f = 1 MPa." + _IFAS_NOTE,
         dict(_IFAS, radius=2.5e-2, tau_contact=1e6),
+        title="IFAS rig, Fig. 12d (printed spectrum)",
     ),
     # Seed Fig. 12 with an alternative, clearly labelled spectrum (docs/design_decisions.md, "Fig. 12: the sigma_f = 1 MPa
     # peak"): the printed-spectrum presets above cannot show the seed's peak (percolated centre, no thin films).
     "ifas-alt-R2.5mm-sf10": Preset(
-        "Seed Fig. 12a (R = 2.5 mm, w = 777.5 N/m, sigma_f = 10 MPa)" + _IFAS_ALT_NOTE, dict(_IFAS_ALT)
+        "Seed Fig. 12a (R = 2.5 mm, w = 777.5 N/m, sigma_f = 10 MPa)" + _IFAS_ALT_NOTE, dict(_IFAS_ALT),
+        title="IFAS rig, Fig. 12a, alternative spectrum",
     ),
     "ifas-alt-R2.5mm-sf1": Preset(
         "Seed Fig. 12c (R = 2.5 mm, w = 777.5 N/m, sigma_f = 1 MPa)" + _IFAS_ALT_NOTE,
         dict(_IFAS_ALT, tau_contact=1e6),
+        title="IFAS rig, Fig. 12c, alternative spectrum",
     ),
     "ifas-alt-R2.5cm-sf10": Preset(
         "Seed Fig. 12b (R = 2.5 cm, w = 777.5 N/m, sigma_f = 10 MPa)" + _IFAS_ALT_NOTE,
         dict(_IFAS_ALT, radius=2.5e-2),
+        title="IFAS rig, Fig. 12b, alternative spectrum",
     ),
     "ifas-alt-R2.5cm-sf1": Preset(
         "Seed Fig. 12d (R = 2.5 cm, w = 777.5 N/m, sigma_f = 1 MPa)" + _IFAS_ALT_NOTE,
         dict(_IFAS_ALT, radius=2.5e-2, tau_contact=1e6),
+        title="IFAS rig, Fig. 12d, alternative spectrum",
     ),
     "fzj": Preset(
         "Seed Fig. 16 ('fzj'): R = 1 mm, E* = 3.95 MPa (E = 2.9625 MPa, nu = 0.5), w = 117 N/m, eta = 0.1 Pa s,"
         " sigma_f = 1 MPa, h_rms = 1 um, H = 1 (D_f = 2), q0 = 1e4, qr = 3e5, q1 = 3e9 1/m.",
         dict(_SEED3, radius=1e-3, youngs_modulus=3.95e6 * 0.75, load=117.0, hurst=1.0),
+        title="FZJ rig, Fig. 16",
     ),
     "steel-silica": Preset(
         "Seed §4.1 reciprocating rig (Vladescu et al.): steel ball-like cylinder R = 4 cm on fused silica, w = 1000 N/m,"
@@ -90,10 +105,11 @@ PRESETS: dict[str, Preset] = {
             _SEED3, radius=4e-2, load=1000.0, youngs_modulus=56.6e9, poisson_ratio=0.0, viscosity=0.062,
             tau_contact=10e6, h_rms=18e-9, hurst=0.8, q0=1e5, qr=1e5, q1=1e9,
         ),
+        title="steel on fused silica, seed §4.1 (stiff)",
     ),
 }
 
 
 def describe() -> list[tuple[str, str]]:
-    """(name, one-line description) of every preset."""
+    """(name, full description) of every preset."""
     return [(k, v.description) for k, v in PRESETS.items()]

@@ -13,7 +13,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from ehl_jax import cli, demo, io
+from ehl_jax import Case, cli, demo, io
 from ehl_jax.errors import ConvergenceError
 
 TABLE_HEADER = "gap_over_hrms,p_cont_Pa,contact_area_ratio,phi_p,phi_s,phi_f,phi_fs,phi_fp"
@@ -57,12 +57,41 @@ def _fake_result(case, speeds, numerics):
 
 
 # -- presets, help ------------------------------------------------------------------------------------------------
-def test_presets_lists_default(capsys):
+def test_presets_lists_two_tables_with_values(capsys):
+    """``ehl-jax presets``: a table of case presets (name, summary, key values in the header's units) and one of
+    transient presets (case, kinematics, t_end); every preset listed once, values as in the preset."""
+    from ehl_jax.presets import PRESETS
+    from ehl_jax.transient_presets import PRESETS as TRANSIENT
+
     assert cli.main(["presets"]) == 0
-    lines = capsys.readouterr().out.splitlines()
-    names = [ln.split(":", 1)[0] for ln in lines]
-    assert "default" in names and "seed-3um" in names
-    assert all(": " in ln and ln.split(": ", 1)[1] for ln in lines)
+    out = capsys.readouterr().out
+    case_part, transient_part = out.split("transient presets")
+    assert "R mm" in case_part and "h_rms um" in case_part and "t_end s" in transient_part
+    rows = {ln.split()[0]: ln.split() for ln in case_part.splitlines()[2:] if ln and not ln.startswith("-")}
+    assert set(PRESETS) <= set(rows)
+    d = rows["default"]
+    assert d[-7:] == ["4", "100", "3", "0.1", "1", "1", "0.8"]  # R mm, w, E MPa, eta, tau1 MPa, h_rms um, H
+    assert all(f" {name} " in transient_part or f"\n{name} " in transient_part for name in TRANSIENT)
+    assert max(len(ln) for ln in out.splitlines()) < 200
+
+
+def test_presets_name_and_toml_round_trip(tmp_path, capsys):
+    """``presets NAME`` prints the full description and the case; ``--toml`` a case file that reads back through
+    Case.from_toml to the same Case (every field, for every preset)."""
+    from ehl_jax.presets import PRESETS
+
+    assert cli.main(["presets", "fig9-sinus-1um"]) == 0
+    out = capsys.readouterr().out
+    assert "sinus:amplitude=1,frequency=1" in out and "t_end: 2 s" in out and "radius" in out
+    for name in PRESETS:
+        assert cli.main(["presets", name, "--toml"]) == 0
+        path = tmp_path / f"{name}.toml"
+        path.write_text(capsys.readouterr().out)
+        assert Case.from_toml(path) == Case.preset(name), name
+    assert cli.main(["presets", "nope"]) == 2
+    assert cli.main(["presets", "--toml"]) == 2
+    err = capsys.readouterr().err
+    assert "nope" in err and "NAME" in err
 
 
 def test_help_and_missing_command(capsys):

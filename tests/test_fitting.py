@@ -245,6 +245,60 @@ def test_recovery_from_2x_off_start(tab, truth_curve):
     d = res.to_dict()
     json.dumps(d)
     assert d["datasets"][0]["points"] == 30
+    # the grid error: Gauss–Newton steps on twice the cells give the fit there (checked against that fit)
+    gc = res.grid_check
+    assert gc["cells"] == 2 * NUM.n_cells and gc["cells_fit"] == NUM.n_cells
+    fine = ej.fit(res.case, data, ("tau_contact", "h_rms"), numerics=ej.Numerics(n_cells=gc["cells"]),
+                  tables=tab, progress=False, grid_check=False)
+    for k in ("tau_contact", "h_rms"):
+        shift = fine.values[k] - res.values[k]
+        print(f"{k}: fit on {gc['cells']} cells moves it by {shift / res.values[k]:+.3%}; one-step estimate "
+              f"{(gc['values'][k] - res.values[k]) / res.values[k]:+.3%}")
+        assert gc["errors"][k] == pytest.approx(abs(shift), rel=0.02, abs=1e-4 * res.values[k])
+        assert 1e-4 < gc["rel_errors"][k] < 0.1
+    assert "grid ±" in res.summary() and "statistical" in res.summary()
+    assert len(repr(res).splitlines()) == 1 and len(repr(res)) < 400
+
+
+def test_poor_fit_and_grid_error_warnings(tab, truth_curve):
+    """A fit whose residual std (15 % scatter) is far above the POOR_FIT level warns, names it in the summary
+    and in ``warnings``; a grid check on the fit's own grid is skipped with a note."""
+    from ehl_jax.fitting.result import POOR_FIT
+
+    data = StribeckData(speed=SPEEDS, mu=_noisy(truth_curve[0]["mu"], seed=5, noise=0.15), name="scattered")
+    with pytest.warns(ej.FitWarning, match="poor fit"):
+        res = ej.fit(TRUTH, data, ("tau_contact", "h_rms"), numerics=NUM, tables=tab, max_iter=2, progress=False,
+                     grid_check=NUM.n_cells)
+    assert res.sigma > POOR_FIT["relative"] and any("poor fit" in w for w in res.warnings)
+    assert "warning: poor fit" in res.summary() and "grid error not estimated" in res.summary()
+    assert res.grid_check is None
+    good = StribeckData(speed=SPEEDS, mu=_noisy(truth_curve[0]["mu"], seed=5, noise=0.01), name="good")
+    res = ej.fit(TRUTH, good, ("tau_contact", "h_rms"), numerics=NUM, tables=tab, max_iter=2, progress=False,
+                 grid_check=False)
+    assert not any("poor" in w for w in res.warnings)
+
+
+def test_fit_figure_draws_the_model_on_a_dense_grid(tmp_path, tab, truth_curve, monkeypatch):
+    """fit.png: the fitted and the starting model as lines of 60 speeds over the data's range (a peak between
+    data points shows), the 8 data as markers; the dense model agrees with the model at the data speeds."""
+    import ehl_jax.plotting as plotting
+    from ehl_jax.fitting.command import plot_fit
+
+    idx = np.arange(0, 30, 4)[:8]
+    data = StribeckData(speed=SPEEDS[idx], mu=truth_curve[0]["mu"][idx], name="eight")
+    res = ej.fit(TRUTH.replace(tau_contact=1.2e6), data, ("tau_contact", "h_rms"), numerics=NUM, tables=tab,
+                 max_iter=1, progress=False, grid_check=False)
+    figs = []
+    real_save = plotting._save
+    monkeypatch.setattr(plotting, "_save", lambda fig, path: (figs.append(fig), real_save(fig, path))[1])
+    plot_fit(res, tmp_path / "fit.png")
+    lines = {ln.get_label(): ln for ln in figs[0].axes[0].get_lines()}
+    assert len(lines["fitted model"].get_xdata()) == 60 and len(lines["start"].get_xdata()) == 60
+    assert len(lines["data (eight)"].get_xdata()) == 8
+    cv = res.curves()[0]
+    np.testing.assert_allclose(np.interp(np.log(data.speed), np.log(cv["x"]), cv["fitted"]), res.model[0],
+                               rtol=0.02)
+    assert (tmp_path / "fit.png").stat().st_size > 10_000
 
 
 def test_two_datasets_with_weights(tab, truth_curve):
@@ -252,7 +306,7 @@ def test_two_datasets_with_weights(tab, truth_curve):
     a = StribeckData(speed=SPEEDS, mu=_noisy(mu, 1), name="a")
     b = StribeckData(speed=SPEEDS, mu=_noisy(mu, 2), name="b")
     res = ej.fit(TRUTH, [a, b], ("tau_contact", "h_rms"), weights=[1.0, 0.25], numerics=NUM, tables=tab,
-                 max_iter=1, progress=False)
+                 max_iter=1, progress=False, grid_check=False)
     assert [len(r) for r in res.residuals] == [30, 30]
     np.testing.assert_allclose(res.residuals[1], 0.5 * (res.model[1] - b.mu) / b.mu, rtol=1e-12)
     assert res.jacobian.shape == (60, 2)
@@ -265,7 +319,7 @@ def test_bounds_at_bounds_flag_and_progress_bar(tab, truth_curve, capsys):
     data = StribeckData(speed=SPEEDS, mu=truth_curve[0]["mu"], name="exact")
     start = TRUTH.replace(tau_contact=2e6, h_rms=1.2e-6)
     res = ej.fit(start, data, ("tau_contact", "h_rms"), bounds={"tau_contact": (1.2e6, 3e6)}, numerics=NUM,
-                 tables=tab, max_iter=6, progress=True)
+                 tables=tab, max_iter=6, progress=True, grid_check=False)
     print(res.summary())
     assert res.values["tau_contact"] == pytest.approx(1.2e6, rel=1e-12)
     assert res.at_bounds == {"tau_contact": True, "h_rms": False}
@@ -283,7 +337,7 @@ def test_bounds_at_bounds_flag_and_progress_bar(tab, truth_curve, capsys):
 def test_optax_method_lowers_the_loss(tab, truth_curve):
     data = StribeckData(speed=SPEEDS, mu=_noisy(truth_curve[0]["mu"]), name="synthetic")
     res = ej.fit(TRUTH.replace(tau_contact=1.3e6), data, ("tau_contact", "h_rms"), method="optax", max_iter=6,
-                 numerics=NUM, tables=tab, progress=False)
+                 numerics=NUM, tables=tab, progress=False, grid_check=False)
     assert res.method == "optax" and res.loss < 0.5 * res.loss_history[0]
 
 
@@ -310,6 +364,20 @@ def test_design_improves_objective_and_honours_constraint(tab):
                              numerics=NUM, tables=tab, method="penalty", penalty=1e3, max_iter=20, progress=False)
     print(pen.summary())
     assert pen.objective < 0.8 * pen.objective_initial and pen.constraints[0]["margin"] > -0.02
+    # the report: what the objective is, where the peak sits, feasibility of start and design, what limits it
+    text = res.summary()
+    print(text)
+    assert "smooth maximum of mu over the 28 speeds" in text
+    assert "start INFEASIBLE, design feasible" in text and "(active)" in text
+    assert res.active_constraints == [con.describe()] and "limited by: constraint min_gap" in text
+    for initial in (True, False):
+        p = res.peak(initial=initial)
+        cv = res.curves_initial if initial else res.curves
+        k = int(np.argmax(cv["mu"]))
+        assert p["speed"] == SPEEDS[-28:][k] and p["mu"] == pytest.approx(float(np.max(cv["mu"])))
+        assert p["regime"] in ("boundary", "mixed", "full film") and f"v = {p['speed']:.3g} m/s, {p['regime']}" in text
+    assert len(repr(res).splitlines()) == 1 and len(repr(res)) < 400
+    json.dumps(res.to_dict())
 
 
 # -- command line ---------------------------------------------------------------------------------------------
@@ -327,6 +395,47 @@ def test_cli_fit_writes_json_and_png(tmp_path, tab, truth_curve):
     # the example data were made with tau_contact = 1.5 MPa, h_rms = 1.3 µm (default grid)
     assert doc["values"]["tau_contact"] == pytest.approx(1.5e6, rel=0.1)
     assert doc["values"]["h_rms"] == pytest.approx(1.3e-6, rel=0.1)
+
+
+def test_cli_design_writes_report_figure_and_case(tmp_path, capsys):
+    """``ehl-jax design SPEC.toml``: design.json (feasibility, active constraints, objective description, peak),
+    design.png and case.json; a spec with a missing bound names the file and the key."""
+    from ehl_jax.cli import main
+
+    spec = tmp_path / "design.toml"
+    spec.write_text(f"""case = "default"
+params = ["radius", "h_rms"]
+speeds = {SPEEDS[-28:].tolist()}
+max_iter = 3
+cells = 96
+[start]
+radius = 2e-3
+h_rms = 0.5e-6
+[bounds]
+radius = [1e-3, 8e-3]
+h_rms = [0.3e-6, 3e-6]
+[[constraints]]
+quantity = "min_gap"
+speed = 1.0
+op = ">="
+limit = 25e-6
+""")
+    out = tmp_path / "design"
+    assert main(["design", str(spec), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "start INFEASIBLE" in err and "limited by" in err
+    doc = json.loads((out / "design.json").read_text())
+    assert doc["feasible_initial"] is False and "smooth maximum" in doc["objective_description"]
+    assert set(doc["peak"]) == {"mu", "speed", "regime", "edge"} and doc["iterations"] <= 3
+    assert (out / "design.png").stat().st_size > 10_000 and (out / "case.json").exists()
+    bad = tmp_path / "bad.toml"
+    bad.write_text(spec.read_text().replace("h_rms = [0.3e-6, 3e-6]\n", ""))
+    assert main(["design", str(bad), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.toml" in err and "bounds.h_rms" in err
+    from ehl_jax.fitting.design_command import read_design_spec
+
+    assert read_design_spec(example_path("design")).constraints[0].limit == 25e-6
 
 
 def test_cli_fit_bad_input(tmp_path, capsys):
@@ -420,9 +529,10 @@ def test_recovery_from_ramp_startup_and_joint_fit(tab, ramp_run, truth_curve):
     ramp = TimeSeriesData(time=t, speed=np.asarray(RAMP.v(t)), mu=_noisy(mu, 3), name="ramp")
     curve = StribeckData(speed=SPEEDS, mu=_noisy(truth_curve[0]["mu"]), name="stribeck")
     start = TRUTH.replace(tau_contact=2e6, h_rms=2e-6)
-    alone = ej.fit(start, ramp, ("tau_contact", "h_rms"), numerics=NUM, tables=tab, progress=False)
+    alone = ej.fit(start, ramp, ("tau_contact", "h_rms"), numerics=NUM, tables=tab, progress=False,
+                   grid_check=False)
     joint = ej.fit(start, [curve, ramp], ("tau_contact", "h_rms"), weights=[1.0, 0.5], numerics=NUM, tables=tab,
-                   progress=False)
+                   progress=False, grid_check=False)
     for res, z in ((alone, 2.5), (joint, 2.0)):
         print(res.summary())
         assert res.converged

@@ -3,6 +3,7 @@ EHL_JAX_NOTEBOOK_FAST=1 and shrink grids, speeds and iterations). Each starts a 
 solvers, so together they take several minutes on a 2-core CPU: marked ``slow`` (``make test-all`` runs them).
 """
 
+import re
 from pathlib import Path
 
 import pytest
@@ -31,9 +32,36 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     from nbclient import NotebookClient
 
     monkeypatch.setenv("EHL_JAX_NOTEBOOK_FAST", "1")
-    monkeypatch.setenv("MPLBACKEND", "Agg")
+    # the kernel picks Jupyter's inline backend itself; an inherited MPLBACKEND (e.g. Agg) would swallow the figures
+    monkeypatch.delenv("MPLBACKEND", raising=False)
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(nb, timeout=1200, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}})
     client.execute()
     errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", []) if o.output_type == "error"]
     assert not errors
+    blank = [i for i, c in enumerate(nb.cells) if c.cell_type == "code" and _draws(c.source) and not _has_image(c)]
+    assert not blank, f"{path.name}: plotting cells {blank} produced no image"
+
+
+#: a cell that draws: pyplot calls, the package's plotting helpers, or an IPython image
+_DRAWS = re.compile(r"\bplt\.|\bplot_\w+\(|\bImage\(|\.plot\(|pcolormesh")
+
+
+def _draws(source: str) -> bool:
+    return bool(_DRAWS.search(source))
+
+
+def _has_image(cell) -> bool:
+    return any("image/png" in o.get("data", {}) for o in cell.get("outputs", [])
+               if o.output_type in ("display_data", "execute_result"))
+
+
+def test_plot_cells_are_recognised():
+    """The image check above looks at the right cells: every notebook has cells that draw, and no drawing
+    cell calls matplotlib.use (a non-interactive backend there would leave the cell without an image)."""
+    import nbformat
+
+    for p in NOTEBOOKS:
+        cells = [c for c in nbformat.read(p, as_version=4).cells if c.cell_type == "code"]
+        assert any(_draws(c.source) for c in cells), p.name
+        assert not any("matplotlib.use(" in c.source for c in cells), p.name

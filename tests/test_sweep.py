@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import ehl_jax as ej
-from ehl_jax.sweeps import FAILED, OK, FunctionTask, StribeckTask, TransientTask, as_grid, open_sweep, sweep
+from ehl_jax.sweeps import FAILED, OK, PENDING, FunctionTask, StribeckTask, TransientTask, as_grid, open_sweep, sweep
 
 BASE = ej.Case.preset("default")
 NUM = ej.Numerics(n_cells=80)
@@ -193,7 +193,7 @@ def test_local_cluster_equals_in_process_and_survives_a_killed_worker(cluster, t
 
     sw._store.write = write_then_kill
     try:
-        ds2 = sweep(BASE, grid=GRID8, task=TASK, batch=4, chunk=4, client=client, store=store)
+        ds2 = sweep(BASE, grid=GRID8, task=TASK, batch=4, chunk=4, client=client, store=store, worker_timeout=300)
     finally:
         sw._store.write = real_done
     assert sorted(written) == [0, 4]  # every chunk once
@@ -230,3 +230,15 @@ def test_cli_sweep_and_sweep_plot(tmp_path, reference):
     assert (tmp_path / "map.png").stat().st_size > 0
     spec.write_text('case = "default"\n[grid]\nradius = [2e-3]\n[task]\nkind = "stribek"\n')
     assert main(["-q", "sweep", str(spec), "--out", str(tmp_path / "x.zarr")]) == 2
+
+
+def test_a_cluster_without_workers_stops_with_a_timeout(tmp_path):
+    """A Dask cluster with no worker left (all died, none restarted) stops the sweep after ``worker_timeout`` with
+    a TimeoutError that says so, instead of waiting for ever; nothing is written as finished."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None, silence_logs=40) as c:
+        with distributed.Client(c) as client:
+            with pytest.raises(TimeoutError, match="no worker"):
+                sweep(BASE, grid=GRID, task=TASK, batch=4, client=client, store=tmp_path / "s.zarr",
+                      worker_timeout=1)
+    assert (open_sweep(tmp_path / "s.zarr").status.values == PENDING).all()

@@ -532,6 +532,35 @@ def test_cli_transient_writes_csv_fields_case_and_figure(tmp_path, capsys):
     assert (out / "case.json").is_file()
 
 
+def test_cli_transient_without_t_end_runs_to_the_natural_end(tmp_path, capsys):
+    """Without ``--t-end`` a sinus runs two periods, an accelerate–decelerate run until it is back at rest
+    (2 v_max/a), a multi-ramp to the end of its second ramp (t3 + t0), and the message says so; a constant speed
+    has no natural end and the error says what to give (no "None" in any message). The sinus run writes a CSV
+    without negative zeros."""
+    resolve = cli.resolve_transient
+    for spec, t_end, words in (("sinus:amplitude=0.2,frequency=100", 0.02, "two periods"),
+                               ("acceldecel:acceleration=1,v_max=0.5", 1.0, "back at rest"),
+                               ("multiramp:v_max=1,t0=0.1,t1=2.1,t2=2.1,t3=12.1", 12.2, "second ramp")):
+        _, _, te, _, note = resolve("default", spec, None)
+        assert te == pytest.approx(t_end, rel=1e-12) and words in note, (spec, te, note)
+    assert resolve("default", "sinus:amplitude=1", 0.5)[2:] == (0.5, None, None)
+    _, kin, te, preset, note = resolve("fig9-sinus-1um", "sinus:amplitude=1,frequency=4", None)
+    assert te == pytest.approx(0.5) and "two periods" in note  # a preset with other kinematics: their natural end
+    assert cli.main(["transient", "default", "--out", str(tmp_path / "c"), "--kinematics", "constant:speed=0.1"]) == 2
+    err = capsys.readouterr().err
+    assert "--t-end" in err and "None" not in err and "no natural end" in err
+
+    out = tmp_path / "run"
+    assert cli.main(["transient", "default", "--out", str(out), "--kinematics", "sinus:amplitude=0.2,frequency=100",
+                     "--cells", "80"]) == 0
+    err = capsys.readouterr().err
+    assert "t_end = 0.02 s: two periods" in err and "None" not in err
+    text = (out / "transient.csv").read_text()
+    assert "-0," not in text and not any(cell == "-0" for ln in text.splitlines() for cell in ln.split(","))
+    _, data = io.read_csv(out / "transient.csv")
+    assert data[-1, 0] == pytest.approx(0.02, rel=1e-9)
+
+
 def test_cli_transient_bad_input(tmp_path, capsys):
     assert cli.main(["transient", "default", "--out", str(tmp_path), "--kinematics", "wobble:x=1",
                      "--t-end", "1"]) == 2

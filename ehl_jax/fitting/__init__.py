@@ -11,7 +11,7 @@ from .data import (
     write_rig_csv,
 )
 from .design import Constraint, DesignResult, optimize_design
-from .fit import DIFF_FIELDS, FitResult, fit, model_stribeck, stribeck_jvp, timeseries_jvp
+from .fit import DIFF_FIELDS, FitResult, FitWarning, fit, model_stribeck, stribeck_jvp, timeseries_jvp
 from .grad import grad, value_and_grad
 
 __all__ = [
@@ -21,6 +21,7 @@ __all__ = [
     "timeseries_jvp",
     "DIFF_FIELDS",
     "FitResult",
+    "FitWarning",
     "RigData",
     "StribeckData",
     "TimeSeriesData",

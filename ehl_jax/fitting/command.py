@@ -89,10 +89,15 @@ def run(args: argparse.Namespace) -> int:
     num = Numerics() if args.cells is None else Numerics(n_cells=int(args.cells))
     cli.prepare_tables(case, say)
     say(f"fitting {', '.join(params)} of case {case.name!r} to {', '.join(d.name for d in datasets)} "
-        f"({sum(len(d) for d in datasets)} points, {num.n_cells} cells; the first evaluation includes a JIT "
-        "compile of up to a few minutes) ...")
-    res = fit(case, datasets, params, bounds=bounds or None, weights=weights, numerics=num, error=args.error,
-              method=args.method, max_iter=args.max_iter, progress=not args.quiet)
+        "(a process's first evaluation builds the XLA programs: a minute or more on a cold cache)")
+    import warnings
+
+    from .result import FitWarning
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FitWarning)  # the summary below lists them
+        res = fit(case, datasets, params, bounds=bounds or None, weights=weights, numerics=num, error=args.error,
+                  method=args.method, max_iter=args.max_iter, progress=not args.quiet, log=say)
     for line in res.summary().splitlines():
         say(line)
     out.mkdir(parents=True, exist_ok=True)
@@ -109,22 +114,31 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def plot_fit(result, path, title: str | None = None):
-    """One panel per data set (data as points, fitted model as a line, starting model dashed; Stribeck tables
-    against log10 v, time series against t) and a panel of the loss history. Returns the path written."""
+def plot_fit(result, path, title: str | None = None, dense: bool = True):
+    """One panel per data set (data as points; the fitted model as a line and the starting model dashed, both on a
+    dense grid of speeds or times (:meth:`~ehl_jax.fitting.result.FitResult.curves`), so peaks and minima between
+    the data points show; Stribeck tables against log10 v, time series against t) and a panel of the loss history
+    with the values, their statistical and grid errors. ``dense=False`` (or a dense solve that fails) joins the
+    model values at the data points instead. Returns the path written."""
     from ..plotting import _figure, _save
 
     n = len(result.datasets)
+    curves = result.curves() if dense and result.context is not None else [None] * n
     fig = _figure(figsize=(5.0 * (n + 1), 4.2))
     axes = fig.subplots(1, n + 1, squeeze=False)[0]
-    for ax, d, m, m0 in zip(axes, result.datasets, result.model, result.initial_model):
+    for ax, d, m, m0, cv in zip(axes, result.datasets, result.model, result.initial_model, curves):
         if d.kind == "timeseries":
-            x, xlabel = d.time, "time t (s)"
+            x, xlabel, to_x = d.time, "time t (s)", (lambda t: t)
         else:
-            x, xlabel = np.log10(d.speed), r"$\log_{10}\, v$ (m/s)"
-        ax.plot(x, d.mu, "o", ms=3.5, color="k", label=f"data ({d.name})")
-        ax.plot(x, m, "-", color="C0", label="fitted model")
-        ax.plot(x, m0, "--", color="C1", label="start")
+            x, xlabel, to_x = np.log10(d.speed), r"$\log_{10}\, v$ (m/s)", np.log10
+        ax.plot(x, d.mu, "o", ms=3.5, color="k", label=f"data ({d.name})", zorder=3)
+        if cv is not None:
+            xd = to_x(np.asarray(cv["x"]))
+            ax.plot(xd, cv["fitted"], "-", color="C0", label="fitted model")
+            ax.plot(xd, cv["start"], "--", color="C1", label="start")
+        else:
+            ax.plot(x, m, "-", color="C0", label="fitted model (at the data points)")
+            ax.plot(x, m0, "--", color="C1", label="start (at the data points)")
         ax.set_xlabel(xlabel)
         ax.set_ylabel(r"friction coefficient $\mu$")
         ax.grid(True, alpha=0.3)
@@ -137,7 +151,12 @@ def plot_fit(result, path, title: str | None = None):
     ax.set_ylabel(r"loss $\sum r^2$")
     ax.set_title("loss history")
     ax.grid(True, which="both", alpha=0.3)
-    txt = "\n".join(f"{k} = {result.values[k]:.4g} ± {result.std_errors[k]:.2g}" for k in result.params)
+    gc = getattr(result, "grid_check", None)
+    txt = "\n".join(f"{k} = {result.values[k]:.4g} ± {result.std_errors[k]:.2g}"
+                     + (f" (grid ± {gc['errors'][k]:.2g})" if gc else "") for k in result.params)
+    txt += f"\nresidual std {result.residual_scale()}"
+    if result.warnings:
+        txt += f"\n{len(result.warnings)} warning(s): see the summary"
     ax.text(0.97, 0.97, txt, transform=ax.transAxes, ha="right", va="top", fontsize="small",
             bbox=dict(boxstyle="round", fc="white", alpha=0.8))
     if title:

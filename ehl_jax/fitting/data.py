@@ -363,8 +363,9 @@ def load_rig_data(path, name: str | None = None, weight: float = 1.0) -> RigData
 
 def example_path(which: str = "stribeck") -> Path:
     """Path of a packaged example file: ``"stribeck"`` (a 30-point Stribeck table) or ``"ramp"`` (a ramp
-    start-up time series). Both were generated from the model with noise (see their header comments)."""
-    files = {"stribeck": "rig_stribeck_example.csv", "ramp": "rig_ramp_example.csv"}
+    start-up time series), both generated from the model with noise (see their header comments); ``"design"`` (a
+    design specification for ``ehl-jax design``)."""
+    files = {"stribeck": "rig_stribeck_example.csv", "ramp": "rig_ramp_example.csv", "design": "design_example.toml"}
     if which not in files:
         raise InputFileError(f"unknown example {which!r}; one of {sorted(files)}")
     return Path(__file__).resolve().parent.parent / "data" / files[which]

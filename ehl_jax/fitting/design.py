@@ -43,7 +43,7 @@ from ..errors import ConvergenceError, ParameterError
 from ..line_contact.grid import Numerics
 from .fit import LINEAR_FIELDS, OUTPUTS, _progress, _table, check_params, stribeck_jvp
 
-__all__ = ["Constraint", "DesignResult", "optimize_design", "smooth_peak"]
+__all__ = ["Constraint", "DesignResult", "describe_objective", "optimize_design", "regime", "smooth_peak"]
 
 
 @dataclass(frozen=True)
@@ -82,13 +82,30 @@ def smooth_peak(mu, sharpness: float = 32.0):
     return m * jnp.sum((mu / m) ** sharpness) ** (1.0 / sharpness)
 
 
+#: regimes by the share of the load the asperities carry (solid load ratio): ≥ BOUNDARY boundary, ≤ FULL_FILM full
+#: film, between them mixed
+BOUNDARY, FULL_FILM = 0.9, 0.05
+
+
+def regime(solid_load_ratio: float) -> str:
+    """The lubrication regime of a steady state from its solid load ratio (see :data:`BOUNDARY`, :data:`FULL_FILM`)."""
+    s = float(solid_load_ratio)
+    return "boundary" if s >= BOUNDARY else ("full film" if s <= FULL_FILM else "mixed")
+
+
+#: a constraint is reported as active when its log margin |ln(value/limit)| is below this
+ACTIVE = 1e-3
+
+
 @dataclass
 class DesignResult:
     """Outcome of :func:`optimize_design`. ``values``/``initial``: dicts name → SI value; ``objective`` and
-    ``objective_initial``; ``peak_mu``/``peak_mu_initial``: the true max of μ over the speeds; ``constraints``:
-    list of dicts (description, value, limit, satisfied); ``curves``/``curves_initial``: the steady observables over
-    ``speeds``; ``history``: objective of each accepted evaluation; ``case``: the designed Case; ``extra``: for
-    ``objective="breakloose"``, the true max |μ(t)| of the start-up (``breakloose_peak``, ``breakloose_peak_initial``)."""
+    ``objective_initial`` (what they measure: ``objective_description``); ``peak_mu``/``peak_mu_initial``: the true
+    max of μ over the speeds; ``constraints``/``constraints_initial``: list of dicts (constraint, value, limit,
+    margin, satisfied, active); ``curves``/``curves_initial``: the steady observables over ``speeds``;
+    ``history``: objective of each accepted evaluation; ``case``/``start_case``: the designed and the starting Case;
+    ``extra``: for ``objective="breakloose"``, the true max |μ(t)| of the start-up (``breakloose_peak``,
+    ``breakloose_peak_initial``). :meth:`peak` says where the peak of μ sits (speed, regime)."""
 
     params: tuple
     values: dict
@@ -111,31 +128,93 @@ class DesignResult:
     method: str
     seconds: float
     extra: dict = field(default_factory=dict)
+    objective_description: str = ""
+    bounds: dict = field(default_factory=dict)
+    start_case: object = None
 
     @property
     def feasible(self) -> bool:
+        """Every constraint holds at the design."""
         return all(c["satisfied"] for c in self.constraints)
 
+    @property
+    def feasible_initial(self) -> bool:
+        """Every constraint holds at the start."""
+        return all(c["satisfied"] for c in self.constraints_initial)
+
+    @property
+    def active_constraints(self) -> list[str]:
+        """The constraints that hold with equality at the design (they limit it)."""
+        return [c["constraint"] for c in self.constraints if c["active"]]
+
+    def peak(self, initial: bool = False) -> dict:
+        """Where max μ over the speeds sits: {"mu", "speed", "regime", "edge"} (edge: "lowest speed", "highest speed"
+        or "" when the peak is inside the range)."""
+        cv = self.curves_initial if initial else self.curves
+        mu = np.asarray(cv["mu"], dtype=float)
+        i = int(np.argmax(mu))
+        edge = "lowest speed" if i == 0 else ("highest speed" if i == mu.size - 1 else "")
+        return {"mu": float(mu[i]), "speed": float(self.speeds[i]),
+                "regime": regime(np.asarray(cv["solid_load_ratio"])[i]), "edge": edge}
+
+    def _bounded(self) -> list[str]:
+        out = []
+        for k in self.params:
+            lo, hi = self.bounds.get(k, (None, None))
+            v = self.values[k]
+            if lo is not None and abs(math.log(v / lo)) < ACTIVE:
+                out.append(f"{k} at its lower bound")
+            elif hi is not None and abs(math.log(hi / v)) < ACTIVE:
+                out.append(f"{k} at its upper bound")
+        return out
+
     def summary(self) -> str:
+        def where(p):
+            at = f" (at the {p['edge']} of the range)" if p["edge"] else ""
+            return f"{p['mu']:.4f} at v = {p['speed']:.3g} m/s, {p['regime']}{at}"
+
+        def feas(ok):
+            return "feasible" if ok else "INFEASIBLE"
+
+        p0, p1 = self.peak(initial=True), self.peak()
         lines = [f"design ({self.method}): {self.message}; {self.iterations} iterations, {self.evaluations} "
                  f"evaluations, {self.seconds:.1f} s",
-                 f"  objective {self.objective_initial:.5g} -> {self.objective:.5g}; peak mu "
-                 f"{self.peak_mu_initial:.4f} -> {self.peak_mu:.4f}"]
+                 f"  objective: {self.objective_description or 'user function'}",
+                 f"  objective {self.objective_initial:.5g} -> {self.objective:.5g}",
+                 f"  peak mu: start {where(p0)}",
+                 f"           design {where(p1)}"]
         if "breakloose_peak" in self.extra:
             lines.append(f"  breakloose peak mu of the start-up {self.extra['breakloose_peak_initial']:.4f} -> "
                          f"{self.extra['breakloose_peak']:.4f}")
         for k in self.params:
-            lines.append(f"  {k:>15s}: {self.initial[k]:.5g} -> {self.values[k]:.5g} {FIELDS[k][0]}")
+            lo, hi = self.bounds.get(k, (float("nan"), float("nan")))
+            lines.append(f"  {k:>15s}: {self.initial[k]:.5g} -> {self.values[k]:.5g} {FIELDS[k][0]}   "
+                         f"[bounds {lo:.3g} ... {hi:.3g}]")
+        if self.constraints:
+            lines.append(f"  start {feas(self.feasible_initial)}, design {feas(self.feasible)}")
         for c0, c in zip(self.constraints_initial, self.constraints):
-            lines.append(f"  {c['constraint']}: {c0['value']:.4g} -> {c['value']:.4g} "
-                         f"({'satisfied' if c['satisfied'] else 'VIOLATED'})")
+            state = "active" if c["active"] else ("satisfied" if c["satisfied"] else "VIOLATED")
+            lines.append(f"  {c['constraint']}: {c0['value']:.4g} ({'ok' if c0['satisfied'] else 'violated'}) -> "
+                         f"{c['value']:.4g} ({state})")
+        limits = [f"constraint {a}" for a in self.active_constraints] + self._bounded()
+        lines.append("  limited by: " + (", ".join(limits) if limits else "nothing (an interior optimum)"))
         return "\n".join(lines)
+
+    def __repr__(self) -> str:
+        vals = ", ".join(f"{k}={self.values[k]:.5g}" for k in self.params)
+        return (f"DesignResult({vals}; objective {self.objective_initial:.4g} -> {self.objective:.4g}, peak mu "
+                f"{self.peak_mu_initial:.4g} -> {self.peak_mu:.4g}, {'feasible' if self.feasible else 'INFEASIBLE'}; "
+                ".summary() for the report)")
 
     def to_dict(self) -> dict:
         return {
             "params": list(self.params), "values": self.values, "initial": self.initial,
-            "objective": self.objective, "objective_initial": self.objective_initial, "peak_mu": self.peak_mu,
-            "peak_mu_initial": self.peak_mu_initial, "constraints": self.constraints,
+            "objective": self.objective, "objective_initial": self.objective_initial,
+            "objective_description": self.objective_description, "peak_mu": self.peak_mu,
+            "peak_mu_initial": self.peak_mu_initial, "peak": self.peak(), "peak_initial": self.peak(initial=True),
+            "feasible": self.feasible, "feasible_initial": self.feasible_initial,
+            "active_constraints": self.active_constraints, "bounds": {k: list(v) for k, v in self.bounds.items()},
+            "constraints": self.constraints,
             "constraints_initial": self.constraints_initial, "speeds_m_s": self.speeds.tolist(),
             "curves": {k: np.asarray(v).tolist() for k, v in self.curves.items()},
             "curves_initial": {k: np.asarray(v).tolist() for k, v in self.curves_initial.items()},
@@ -143,6 +222,21 @@ class DesignResult:
             "iterations": self.iterations, "evaluations": self.evaluations, "method": self.method,
             "seconds": self.seconds, **self.extra,
         }
+
+
+def describe_objective(objective, sharpness: float, n: int, ramp=None) -> str:
+    """What an objective measures, in words (for reports)."""
+    if objective == "peak_mu":
+        return (f"smooth maximum of mu over the {n} speeds, (sum mu_i^k)^(1/k) with k = {sharpness:g}: an upper bound "
+                f"of max mu, at most {n ** (1.0 / sharpness):.3f} x max mu")
+    if objective == "mean_mu":
+        return f"mean of mu over the {n} speeds"
+    if objective == "breakloose":
+        kin = ramp.get("kinematics") if isinstance(ramp, dict) else None
+        what = f" ({kin.describe()}, t_end = {float(ramp['t_end']):g} s)" if kin is not None else ""
+        return (f"smooth maximum (k = {sharpness:g}) of mu(t) of a start-up from rest{what}, sampled at "
+                f"{BREAKLOOSE_SAMPLES + 1} uniform times")
+    return f"user function {getattr(objective, '__name__', 'objective')} of the steady observables"
 
 
 def _objective_fn(objective, sharpness) -> Callable:
@@ -296,8 +390,10 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
         raise ConvergenceError("optimize_design: the model does not converge at the final design")
 
     def con_report(out):
-        return [{"constraint": con.describe(), "value": q, "limit": con.limit, "margin": m,
-                 "satisfied": bool(m >= -1e-6)} for con, (m, _, q) in zip(constraints, out[2])]
+        return [{"constraint": con.describe(), "quantity": con.quantity, "speed": con.speed, "op": con.op,
+                 "value": q, "limit": con.limit, "margin": m,
+                 "satisfied": bool(m >= -1e-6), "active": bool(abs(m) < ACTIVE)}
+                for con, (m, _, q) in zip(constraints, out[2])]
 
     designed = to_case(z)
     return DesignResult(
@@ -310,6 +406,8 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
         success=bool(res.success), message=str(res.message), iterations=int(getattr(res, "nit", 0)),
         evaluations=n_eval[0], method=method, seconds=time.perf_counter() - t_start,
         extra=({"breakloose_peak": final[4], "breakloose_peak_initial": first[4]} if breakloose else {}),
+        objective_description=describe_objective(objective, sharpness, n, ramp),
+        bounds={k: (float(bounds[k][0]), float(bounds[k][1])) for k in params}, start_case=case,
     )
 
 

@@ -24,7 +24,6 @@ import dataclasses
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from functools import partial
 
 import jax
@@ -37,8 +36,9 @@ from ..errors import ConvergenceError, EhlError, InputFileError, ParameterError
 from ..line_contact.grid import Numerics
 from .data import RigData, TimeSeriesData, load_rig_data
 from .grad import _one_blas_thread
+from .result import FitResult, FitWarning, issue, verdicts
 
-__all__ = ["DIFF_FIELDS", "FitResult", "fit", "model_stribeck", "stribeck_jvp", "stribeck_path", "timeseries_jvp"]
+__all__ = ["DIFF_FIELDS", "FitResult", "FitWarning", "fit", "model_stribeck", "stribeck_jvp", "stribeck_path", "timeseries_jvp"]
 
 #: numeric fields that can be fitted or differentiated (the shape fields enter only through the table build)
 DIFF_FIELDS = ("radius", "load", "youngs_modulus", "poisson_ratio", "viscosity", "tau_contact", "h_rms", "cutoff_gap")
@@ -272,92 +272,12 @@ def _scale(d: RigData, error: str) -> np.ndarray:
     raise ParameterError("error", error, "", "'auto', 'relative', 'absolute' or 'sigma'")
 
 
-# -- result ---------------------------------------------------------------------------------------------------
-@dataclass
-class FitResult:
-    """Outcome of :func:`ehl_jax.fit` (SI units).
-
-    ``values``/``initial``/``std_errors``: dicts name → float; ``rel_std_errors``: σ of ln(value) (≈ relative
-    standard error) for log-fitted fields, σ/|value| for linear ones; ``covariance``/``correlation``: in the fit
-    coordinates (ln value, or value for poisson_ratio), ordered as ``params``; ``loss_history``: Σr² after each
-    iteration (index 0: the start); ``residuals``/``model``/``initial_model``: per data set, at the data points;
-    ``case``: the fitted Case.
-    """
-
-    params: tuple
-    values: dict
-    initial: dict
-    std_errors: dict
-    rel_std_errors: dict
-    covariance: np.ndarray
-    correlation: np.ndarray
-    loss: float
-    loss_history: np.ndarray
-    residuals: list
-    model: list
-    initial_model: list
-    datasets: list
-    case: object
-    iterations: int
-    evaluations: int
-    converged: bool
-    message: str
-    sigma: float
-    dof: int
-    at_bounds: dict
-    method: str
-    seconds: float
-    jacobian: np.ndarray = field(repr=False, default=None)
-
-    def summary(self) -> str:
-        lines = [f"fit ({self.method}): {self.message}; {self.iterations} iterations, {self.evaluations} evaluations, "
-                 f"{self.seconds:.1f} s; loss {self.loss_history[0]:.4g} -> {self.loss:.4g}, residual std "
-                 f"{self.sigma:.3g}, dof {self.dof}"]
-        for k in self.params:
-            b = " (at bound)" if self.at_bounds.get(k) else ""
-            lines.append(f"  {k:>15s} = {self.values[k]:.6g} ± {self.std_errors[k]:.2g} "
-                         f"({100 * self.rel_std_errors[k]:.2f} %){b}   [start {self.initial[k]:.6g}]")
-        return "\n".join(lines)
-
-    def to_dict(self) -> dict:
-        """JSON-safe summary (what ``ehl-jax fit`` writes to fit.json)."""
-        return {
-            "params": list(self.params),
-            "values": self.values,
-            "initial": self.initial,
-            "std_errors": self.std_errors,
-            "rel_std_errors": self.rel_std_errors,
-            "covariance_fit_coordinates": self.covariance.tolist(),
-            "correlation": self.correlation.tolist(),
-            "fit_coordinates": {k: ("value" if k in LINEAR_FIELDS else "ln value") for k in self.params},
-            "loss": self.loss,
-            "loss_history": self.loss_history.tolist(),
-            "residual_std": self.sigma,
-            "dof": self.dof,
-            "iterations": self.iterations,
-            "evaluations": self.evaluations,
-            "converged": self.converged,
-            "message": self.message,
-            "at_bounds": self.at_bounds,
-            "method": self.method,
-            "seconds": self.seconds,
-            "datasets": [
-                {"name": d.name, "kind": d.kind, "source": d.source, "weight": d.weight, "points": len(d),
-                 **({"speed_m_s": d.speed.tolist()} if d.kind == "stribeck" else {"time_s": d.time.tolist(),
-                                                                                  "speed_m_s": d.speed.tolist()}),
-                 "mu_data": d.mu.tolist(), "mu_model": m.tolist(), "mu_initial": m0.tolist(),
-                 "residual": r.tolist()}
-                for d, m, m0, r in zip(self.datasets, self.model, self.initial_model, self.residuals)
-            ],
-        }
-
-
 # -- the fit --------------------------------------------------------------------------------------------------
 class _Problem:
     """Residuals r(z) and Jacobian ∂r/∂z of all data sets at fit coordinates z."""
 
     def __init__(self, case, datasets, params, numerics, tables, error, transient_options):
-        self.case, self.datasets, self.params = case, datasets, params
+        self.case, self.datasets, self.params, self.error = case, datasets, params, error
         self.num, self.tab, self.topts = numerics, tables, transient_options
         self.scales = [_scale(d, error) for d in datasets]
         self.transient = {i: _TransientModel(d, numerics, tables, transient_options)
@@ -421,8 +341,8 @@ def _bounds(case, params, bounds) -> tuple[np.ndarray, np.ndarray]:
 def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds: dict | None = None,
         weights: Sequence[float] | None = None, numerics: Numerics | None = None, tables=None,
         error: str = "auto", method: str = "lm", max_iter: int | None = None, xtol: float = 1e-6,
-        ftol: float = 1e-9, optimizer=None, progress: bool = True, transient_options: dict | None = None
-        ) -> FitResult:
+        ftol: float = 1e-9, optimizer=None, progress: bool = True, transient_options: dict | None = None,
+        grid_check: bool | int = True, log=None) -> FitResult:
     """Fit the named numeric fields of ``case`` to measured friction.
 
     ``data``: a :class:`~ehl_jax.fitting.data.RigData` (Stribeck table or time series), a CSV path, or a list of
@@ -435,6 +355,13 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
     ``ftol``. ``progress``: a tqdm progress bar. Returns a :class:`FitResult`.
 
     Time series (ramp start-ups) need :func:`ehl_jax.transient`; ``transient_options`` are passed to it.
+
+    ``grid_check``: estimate the grid error of the fitted values by repeating the fit (Gauss–Newton steps from the
+    optimum) on twice the cells (an int: on that many cells; False: skip). The fit then reports it next to the
+    statistical error and warns (:class:`FitWarning`) when it dominates, when the fit is poor (residual std above
+    :data:`~ehl_jax.fitting.result.POOR_FIT`), at a bound, or not converged; ``FitResult.warnings`` lists them.
+    ``log``: a function receiving one-line messages at each phase (start evaluation, iterations, grid check) with
+    their times, the XLA compile time apart (the command line passes its progress printer).
     """
     t_start = time.perf_counter()
     params = check_params(params)
@@ -448,7 +375,13 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
     prob = _Problem(_anonymous(case), datasets, params, num, tab, error, transient_options)
     z0 = np.array([float(getattr(case, k)) if k in LINEAR_FIELDS else math.log(float(getattr(case, k)))
                    for k in params])
-    first = prob(z0)
+    from .._compile_clock import Stopwatch
+
+    say = log or (lambda msg: None)
+    say(f"evaluating the model at the start values ({sum(len(d) for d in datasets)} points, {num.n_cells} cells) ...")
+    with Stopwatch("start evaluation", live=log is not None) as sw:
+        first = prob(z0)
+    say(f"  start evaluation {sw.split()}")
     if first is None:
         raise ConvergenceError("fit: the model does not converge at the start values "
                                + ", ".join(f"{k} = {float(getattr(case, k)):.6g}" for k in params))
@@ -486,14 +419,51 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
     at_b = {k: bool(np.isclose(z[j], lo[j], rtol=0, atol=1e-9) or np.isclose(z[j], hi[j], rtol=0, atol=1e-9))
             for j, k in enumerate(params)}
     split = np.cumsum([len(d) for d in datasets])[:-1]
-    return FitResult(
+    modes = {("sigma" if d.sigma is not None else "relative") if error == "auto" else error for d in datasets}
+    res = FitResult(
         params=params, values=values, initial=initial, std_errors=std, rel_std_errors=rel, covariance=cov,
         correlation=corr, loss=loss, loss_history=np.asarray(history), residuals=np.split(r, split),
         model=list(models), initial_model=list(initial_models), datasets=datasets,
         case=fitted.replace(name=case.name), iterations=it, evaluations=prob.evaluations, converged=converged,
         message=message, sigma=math.sqrt(s2), dof=dof, at_bounds=at_b, method=method,
         seconds=time.perf_counter() - t_start, jacobian=J,
+        error_mode=modes.pop() if len(modes) == 1 else "relative",
+        context={"start": _anonymous(case), "numerics": num, "tables": tab, "transient_options": transient_options},
     )
+    say(f"  fit: {message} after {it} iterations ({time.perf_counter() - t_start:.1f} s in all)")
+    if grid_check is not False and grid_check is not None:
+        cells = 2 * num.n_cells if grid_check is True else int(grid_check)
+        say(f"grid check: the fit repeated on {cells} cells ...")
+        with Stopwatch("grid check", live=log is not None) as sw:
+            res.grid_check, res.grid_check_note = _grid_check(prob, z, lo, hi, values, cells, num)
+        say(f"  grid check {sw.split()}")
+        res.seconds = time.perf_counter() - t_start
+    res.warnings = verdicts(res)
+    issue(res)
+    return res
+
+
+def _grid_check(prob, z, lo, hi, values, cells, num, steps: int = 2):
+    """(grid_check dict or None, note): the fit repeated on ``cells`` cells by up to ``steps`` Gauss–Newton steps
+    from ``z`` (the optimum moves by a few per cent between grids, well inside Gauss–Newton's reach)."""
+    if cells == num.n_cells:
+        return None, f"the check grid has the fit's {cells} cells"
+    coarse = dataclasses.replace(num, n_cells=cells)
+    cprob = _Problem(prob.case, prob.datasets, prob.params, coarse, prob.tab, prob.error, prob.topts)
+    zc = z.copy()
+    for _ in range(steps):
+        out = cprob(zc)
+        if out is None:
+            return None, f"the model does not converge on {cells} cells"
+        rc, Jc, _ = out
+        step = -np.linalg.lstsq(Jc, rc, rcond=None)[0]
+        zc = np.clip(zc + step, lo, hi)
+        if np.max(np.abs(step)) < 1e-6:
+            break
+    vals = {k: float(getattr(prob.to_case(zc), k)) for k in prob.params}
+    errs = {k: abs(vals[k] - values[k]) for k in prob.params}
+    rel = {k: errs[k] / abs(values[k]) if values[k] != 0 else float("inf") for k in prob.params}
+    return {"cells": cells, "cells_fit": num.n_cells, "values": vals, "errors": errs, "rel_errors": rel}, ""
 
 
 class _NoBar:

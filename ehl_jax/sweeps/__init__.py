@@ -84,7 +84,8 @@ def _meta(task, base, params, grid, n) -> dict:
 
 def sweep(base_case, grid: Mapping | None = None, cases: Sequence | None = None, task=None, *, store=None,
           resume: bool = False, overwrite: bool = False, batch: int | None = None, chunk: int | None = None,
-          client=None, scheduler: str | None = None, progress: bool | None = None):
+          client=None, scheduler: str | None = None, progress: bool | None = None,
+          worker_timeout: float | None = None):
     """Run ``task`` for every case; returns the ``xarray.Dataset`` of the sweep (see the module docstring).
 
     ``base_case``: the :class:`~ehl_jax.Case` the changes apply to. ``grid``: ``{field: [values]}``, full factorial
@@ -95,8 +96,10 @@ def sweep(base_case, grid: Mapping | None = None, cases: Sequence | None = None,
     compiled (vmapped) batch; default 32 on an accelerator and 1 on a CPU, where a vmapped batch runs its Newton
     loops until its slowest member converges and gains nothing from width (benchmarks/sweep.py: 2.2 curves/s at
     batch 1, 1.3 at batch 16, 320 cells on 2 cores). ``chunk``: cases per store write and per Dask task (default
-    max(batch, 16)), a multiple of ``batch``. ``client``/``scheduler``: run the chunks on Dask workers. ``progress``: a bar over
-    cases (default: on a terminal).
+    max(batch, 16)), a multiple of ``batch``. ``client``/``scheduler``: run the chunks on Dask workers.
+    ``worker_timeout``: seconds the cluster may have no worker at all before the sweep stops with a TimeoutError
+    (None, the default: wait, as for Slurm jobs still in the queue); the finished chunks stay in the store and
+    ``resume=True`` continues. ``progress``: a bar over cases (default: on a terminal).
     """
     import xarray as xr  # noqa: F401 - the result type; fail early where it is missing
 
@@ -143,7 +146,7 @@ def sweep(base_case, grid: Mapping | None = None, cases: Sequence | None = None,
                 done(a, compute_chunk(task, [objs[i] for i in idx], batch))
                 bar.update(len(idx))
         else:
-            _on_dask(client, scheduler, task, objs, chunks, batch, done, bar)
+            _on_dask(client, scheduler, task, objs, chunks, batch, done, bar, worker_timeout)
     finally:
         bar.close()
     return _store.open_sweep(store) if store is not None else ds
@@ -158,8 +161,12 @@ def _bar(progress, total, initial):
     return tqdm(total=total, initial=initial, unit="case", desc="ehl-jax sweep", disable=disable)
 
 
-def _on_dask(client, scheduler, task, objs, chunks, batch, done, bar):
-    from distributed import Client, as_completed
+#: how often (s) a Dask sweep checks that its cluster still has workers while it waits for chunks
+POLL_S = 5.0
+
+
+def _on_dask(client, scheduler, task, objs, chunks, batch, done, bar, worker_timeout=None):
+    from distributed import Client, wait
 
     own = client is None
     if own:
@@ -167,10 +174,21 @@ def _on_dask(client, scheduler, task, objs, chunks, batch, done, bar):
     try:
         futures = {client.submit(compute_chunk, task, [objs[i] for i in idx], batch, pure=False): (a, idx)
                    for a, idx in chunks}
-        for fut in as_completed(futures):
-            a, idx = futures[fut]
-            done(a, fut.result())
-            bar.update(len(idx))
+        pending, alone_s = set(futures), 0.0
+        while pending:
+            try:
+                finished, pending = wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:  # nothing finished: is anyone left to compute?
+                alone_s = 0.0 if client.scheduler_info().get("workers") else alone_s + POLL_S
+                if worker_timeout is not None and alone_s >= worker_timeout:
+                    raise TimeoutError(
+                        f"ej.sweep: the Dask cluster has had no worker for {alone_s:.0f} s with {len(pending)} "
+                        "chunk(s) pending; the finished chunks are kept (store=...: resume=True continues)") from None
+                continue
+            for fut in finished:
+                a, idx = futures[fut]
+                done(a, fut.result())
+                bar.update(len(idx))
     finally:
         if own:
             client.close()
