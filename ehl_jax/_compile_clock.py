@@ -20,6 +20,7 @@ _EVENTS = (
 _lock = threading.Lock()
 _spans: list[tuple[float, float]] = []
 _compiles = [0]
+_hits = [0]
 _registered = [False]
 
 
@@ -31,11 +32,18 @@ def _listener(event: str, start: float, end: float, **kwargs) -> None:
                 _compiles[0] += 1
 
 
+def _hit(event: str, **kwargs) -> None:
+    if event == "/jax/compilation_cache/cache_hits":
+        with _lock:
+            _hits[0] += 1
+
+
 def _register() -> None:
     if not _registered[0]:
         import jax.monitoring
 
         jax.monitoring.register_event_time_span_listener(_listener)
+        jax.monitoring.register_event_listener(_hit)
         _registered[0] = True
 
 
@@ -60,8 +68,8 @@ class Stopwatch:
 
     ``with Stopwatch(say, "Stribeck curve") as sw: ...`` prints, on a terminal, a live line every second
     ("Stribeck curve: 12 s, 9 s of it compiling (3 programs)"); afterwards ``sw.seconds``, ``sw.compile_seconds``,
-    ``sw.programs`` and :meth:`split` ("done in 85.2 s: 78.1 s compiling 5 XLA programs (kept in the cache for the
-    next call), 7.1 s solving").
+    ``sw.programs``, ``sw.cached`` (of them loaded from the persistent cache) and :meth:`split` ("done in 85.2 s:
+    78.1 s compiling 5 XLA programs (the slow ones are kept in the cache for the next call), 7.1 s solving").
     """
 
     def __init__(self, label: str = "", live: bool | None = None, stream=None):
@@ -69,12 +77,12 @@ class Stopwatch:
         self.stream = stream if stream is not None else sys.stderr
         self.live = (hasattr(self.stream, "isatty") and self.stream.isatty()) if live is None else live
         self.seconds = self.compile_seconds = 0.0
-        self.programs = 0
+        self.programs = self.cached = 0
 
     def __enter__(self):
         _register()
         self.t0 = time.time()
-        self._n0 = _compiles[0]
+        self._n0, self._h0 = _compiles[0], _hits[0]
         self._stop = threading.Event()
         if self.live:
             self._thread = threading.Thread(target=self._tick, daemon=True)
@@ -96,13 +104,17 @@ class Stopwatch:
             self._thread.join()
             print("\r\033[K", end="", file=self.stream, flush=True)
         self.seconds, self.compile_seconds, self.programs = self._read()
+        self.cached = min(_hits[0] - self._h0, self.programs)
         return False
 
     def split(self) -> str:
         """The block's time in words, compile and solve apart."""
         if self.compile_seconds < 0.5:
             return f"done in {self.seconds:.1f} s"
-        n = self.programs
-        return (f"done in {self.seconds:.1f} s: {self.compile_seconds:.1f} s building {n} XLA program"
-                f"{'s' if n != 1 else ''} (kept in the cache for the next call), "
+        n, s = self.programs, "s" if self.programs != 1 else ""
+        if self.cached == 0:
+            how = f"compiling {n} XLA program{s} (the slow ones are kept in the cache for the next call)"
+        else:
+            how = f"preparing {n} XLA program{s} ({self.cached} loaded from the cache, the rest compiled)"
+        return (f"done in {self.seconds:.1f} s: {self.compile_seconds:.1f} s {how}, "
                 f"{max(self.seconds - self.compile_seconds, 0.0):.1f} s solving")

@@ -344,3 +344,85 @@ def plot_sweep_map(ds, path, x: str | None = None, y: str | None = None, speed: 
     fig.suptitle(f"{meta['task']['kind']} sweep of {meta['n_cases']} cases" + (f", {n_fail} failed" if n_fail else "")
                  + ("; " + ", ".join(f"{k} = {v:g}" for k, v in held.items()) if held else ""))
     return _save(fig, path)
+
+
+# -- fits and designs ----------------------------------------------------------------------------------------------
+def plot_fit(result, path, title: str | None = None, dense: bool = True):
+    """One panel per data set (data as points; the fitted model as a line and the starting model dashed, both on a
+    dense grid of speeds or times (:meth:`~ehl_jax.fitting.result.FitResult.curves`), so peaks and minima between
+    the data points show; Stribeck tables against log10 v, time series against t) and a panel of the loss history
+    with the values, their statistical and grid errors. ``dense=False`` (or a dense solve that fails) joins the
+    model values at the data points instead. Returns the path written."""
+    n = len(result.datasets)
+    curves = result.curves() if dense and result.context is not None else [None] * n
+    fig = _figure(figsize=(5.0 * (n + 1), 4.2))
+    axes = fig.subplots(1, n + 1, squeeze=False)[0]
+    for ax, d, m, m0, cv in zip(axes, result.datasets, result.model, result.initial_model, curves):
+        if d.kind == "timeseries":
+            x, xlabel, to_x = d.time, "time t (s)", (lambda t: t)
+        else:
+            x, xlabel, to_x = np.log10(d.speed), r"$\log_{10}\, v$ (m/s)", np.log10
+        ax.plot(x, d.mu, "o", ms=3.5, color="k", label=f"data ({d.name})", zorder=3)
+        if cv is not None:
+            xd = to_x(np.asarray(cv["x"]))
+            ax.plot(xd, cv["fitted"], "-", color="C0", label="fitted model")
+            ax.plot(xd, cv["start"], "--", color="C1", label="start")
+        else:
+            ax.plot(x, m, "-", color="C0", label="fitted model (at the data points)")
+            ax.plot(x, m0, "--", color="C1", label="start (at the data points)")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(r"friction coefficient $\mu$")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+        ax.set_title(f"{d.name} (weight {d.weight:g})")
+    ax = axes[-1]
+    h = np.asarray(result.loss_history, dtype=float)
+    ax.semilogy(np.arange(h.size), h, "o-", color="C2")
+    ax.set_xlabel("iteration")
+    ax.set_ylabel(r"loss $\sum r^2$")
+    ax.set_title("loss history")
+    ax.grid(True, which="both", alpha=0.3)
+    gc = getattr(result, "grid_check", None)
+    txt = "\n".join(f"{k} = {result.values[k]:.4g} ± {result.std_errors[k]:.2g}"
+                     + (f" (grid ± {gc['errors'][k]:.2g})" if gc else "") for k in result.params)
+    txt += f"\nresidual std {result.residual_scale()}"
+    if result.warnings:
+        txt += f"\n{len(result.warnings)} warning(s): see the summary"
+    ax.text(0.97, 0.97, txt, transform=ax.transAxes, ha="right", va="top", fontsize="small",
+            bbox=dict(boxstyle="round", fc="white", alpha=0.8))
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, Path(path))
+
+
+def plot_design(result, path, title: str | None = None):
+    """μ and minimum gap against log10 v, start dashed and design solid, the friction peak of each marked and every
+    constraint drawn at its speed (a triangle pointing to the allowed side). Returns the path written."""
+    fig = _figure(figsize=(11, 4.4))
+    ax_mu, ax_gap = fig.subplots(1, 2)
+    x = np.log10(np.asarray(result.speeds, dtype=float))
+    for cv, ls, lab, initial in ((result.curves_initial, "--", "start", True), (result.curves, "-", "design", False)):
+        c = "C1" if initial else "C0"
+        ax_mu.plot(x, np.asarray(cv["mu"]), ls, color=c, label=lab)
+        ax_gap.semilogy(x, np.maximum(np.asarray(cv["min_gap"]) * 1e6, 1e-6), ls, color=c, label=lab)
+        p = result.peak(initial=initial)
+        ax_mu.plot(np.log10(p["speed"]), p["mu"], "o", color=c, ms=6,
+                   label=f"{lab} peak {p['mu']:.3g} ({p['regime']})")
+    for con in result.constraints:
+        if con["quantity"] not in ("mu", "min_gap"):
+            continue  # the figure shows mu and the gap; other constraints are in the summary
+        ax, scale = (ax_gap, 1e6) if con["quantity"] == "min_gap" else (ax_mu, 1.0)
+        state = "active" if con["active"] else ("ok" if con["satisfied"] else "violated")
+        ax.plot(np.log10(con["speed"]), con["limit"] * scale, "^" if con["op"] == ">=" else "v", color="k", ms=8,
+                label=f"{con['constraint']} ({state})")
+    ax_mu.set_ylabel(r"friction coefficient $\mu$")
+    ax_gap.set_ylabel(GAP_LABEL)
+    for ax in (ax_mu, ax_gap):
+        ax.set_xlabel(r"$\log_{10}\, v$ (m/s)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize="small")
+    vals = ", ".join(f"{k} {result.initial[k]:.3g} -> {result.values[k]:.3g}" for k in result.params)
+    fig.suptitle(title or f"design: {vals}", fontsize="medium")
+    fig.tight_layout()
+    return _save(fig, Path(path))

@@ -218,7 +218,7 @@ def test_stribeck_small_run(tmp_path):
 
 
 def test_stribeck_compare_files(tmp_path, monkeypatch):
-    monkeypatch.setattr(cli, "_solve_stribeck", _fake_result)
+    monkeypatch.setattr(cli.stribeck, "_solve_stribeck", _fake_result)
     toml = tmp_path / "my case.toml"
     toml.write_text('preset = "default"\nh_rms = 2e-6\n')
     out = tmp_path / "cmp"
@@ -260,7 +260,7 @@ def test_non_finite_result_is_a_convergence_error(tmp_path, capsys, monkeypatch)
         r.mu[2] = np.nan
         return r
 
-    monkeypatch.setattr(cli, "_solve_stribeck", nan_mu)
+    monkeypatch.setattr(cli.stribeck, "_solve_stribeck", nan_mu)
     out = tmp_path / "st"
     out.mkdir()
     (out / "case.json").write_text("{}")  # an earlier complete run stays as it was
@@ -287,7 +287,7 @@ def test_write_csv_exact_and_atomic(tmp_path):
 
 # -- demo ---------------------------------------------------------------------------------------------------------
 def test_demo_files(tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr(cli, "_solve_stribeck", _fake_result)
+    monkeypatch.setattr(cli.stribeck, "_solve_stribeck", _fake_result)
     out = tmp_path / "out"
     # the tables and Stribeck steps (the transient step is exercised in tests/test_transient.py)
     assert demo.main(["--out", str(out), "--speeds", "1e-7:10:6", "--steps", "tables,stribeck"]) == 0

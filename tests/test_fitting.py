@@ -282,7 +282,7 @@ def test_fit_figure_draws_the_model_on_a_dense_grid(tmp_path, tab, truth_curve, 
     """fit.png: the fitted and the starting model as lines of 60 speeds over the data's range (a peak between
     data points shows), the 8 data as markers; the dense model agrees with the model at the data speeds."""
     import ehl_jax.plotting as plotting
-    from ehl_jax.fitting.command import plot_fit
+    from ehl_jax.plotting import plot_fit
 
     idx = np.arange(0, 30, 4)[:8]
     data = StribeckData(speed=SPEEDS[idx], mu=truth_curve[0]["mu"][idx], name="eight")
@@ -433,7 +433,7 @@ limit = 25e-6
     assert main(["design", str(bad), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert "bad.toml" in err and "bounds.h_rms" in err
-    from ehl_jax.fitting.design_command import read_design_spec
+    from ehl_jax.fitting.design_spec import read_design_spec
 
     assert read_design_spec(example_path("design")).constraints[0].limit == 25e-6
 

@@ -16,7 +16,17 @@ import numpy as np
 import pytest
 
 import ehl_jax as ej
-from ehl_jax.sweeps import FAILED, OK, PENDING, FunctionTask, StribeckTask, TransientTask, as_grid, open_sweep, sweep
+from ehl_jax.sweeps import (
+    FAILED,
+    OK,
+    PENDING,
+    FunctionTask,
+    StribeckTask,
+    TransientTask,
+    as_grid,
+    open_sweep,
+    sweep,
+)
 
 BASE = ej.Case.preset("default")
 NUM = ej.Numerics(n_cells=80)

@@ -289,7 +289,7 @@ def optimize_design(case, speeds, params: Sequence[str] = ("radius", "h_rms"), *
 
     cache: dict = {}
     n_eval = [0]
-    bar = _progress(None, progress)
+    bar = _progress(None, progress, "design")
     history: list[float] = []
 
     def to_case(z):

@@ -428,6 +428,7 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
         message=message, sigma=math.sqrt(s2), dof=dof, at_bounds=at_b, method=method,
         seconds=time.perf_counter() - t_start, jacobian=J,
         error_mode=modes.pop() if len(modes) == 1 else "relative",
+        coordinates={k: ("value" if k in LINEAR_FIELDS else "ln value") for k in params},
         context={"start": _anonymous(case), "numerics": num, "tables": tab, "transient_options": transient_options},
     )
     say(f"  fit: {message} after {it} iterations ({time.perf_counter() - t_start:.1f} s in all)")
@@ -477,12 +478,12 @@ class _NoBar:
         pass
 
 
-def _progress(total, enabled):
+def _progress(total, enabled, desc: str = "fit"):
     if not enabled:
         return _NoBar()
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, desc="fit", unit="it", leave=False)
+    return tqdm(total=total, desc=desc, unit="it", leave=False)
 
 
 def _levenberg_marquardt(prob, z, r, J, models, lo, hi, max_iter, xtol, ftol, history, bar):

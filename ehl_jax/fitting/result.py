@@ -74,6 +74,8 @@ class FitResult:
     grid_check: dict | None = None
     grid_check_note: str = ""
     warnings: list = field(default_factory=list)
+    #: name → "ln value" or "value": the coordinate each parameter is fitted in (the covariance's)
+    coordinates: dict = field(default_factory=dict)
     #: what :meth:`curves` needs to evaluate the model again: the start case, numerics, tables, transient options
     context: dict | None = field(repr=False, default=None)
     _curves: dict = field(repr=False, default_factory=dict)
@@ -116,8 +118,6 @@ class FitResult:
 
     def to_dict(self) -> dict:
         """JSON-safe summary (what ``ehl-jax fit`` writes to fit.json)."""
-        from .fit import LINEAR_FIELDS
-
         return {
             "params": list(self.params),
             "values": self.values,
@@ -129,7 +129,7 @@ class FitResult:
             "warnings": list(self.warnings),
             "covariance_fit_coordinates": self.covariance.tolist(),
             "correlation": self.correlation.tolist(),
-            "fit_coordinates": {k: ("value" if k in LINEAR_FIELDS else "ln value") for k in self.params},
+            "fit_coordinates": dict(self.coordinates),
             "loss": self.loss,
             "loss_history": self.loss_history.tolist(),
             "residual_std": self.sigma,

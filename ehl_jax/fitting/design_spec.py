@@ -1,8 +1,4 @@
-"""``ehl-jax design``: gradient-based design from a TOML specification.
-
-Usage::
-
-    ehl-jax design DESIGN.toml --out DIR [--cells N] [--max-iter N] [--method slsqp|penalty]
+"""Design specifications (TOML) for :func:`~ehl_jax.fitting.design.optimize_design` and ``ehl-jax design``.
 
 The specification (SI units; paths relative to the file)::
 
@@ -26,17 +22,10 @@ The specification (SI units; paths relative to the file)::
     [ramp]                                # for objective = "breakloose": a start-up from rest
     kinematics = "piecewise:times=0;0.05,speeds=0;0.1"
     t_end = 0.25
-
-Writes ``DIR/design.json`` (the report of :class:`~ehl_jax.fitting.design.DesignResult`: values, objective and what
-it measures, where the friction peak sits, feasibility and active constraints, the curves), ``DIR/design.png``
-(μ and minimum gap against speed, start dashed and design solid, with the constraints marked) and, last,
-``DIR/case.json`` (the designed case).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -44,7 +33,7 @@ import numpy as np
 
 from ..errors import InputFileError, ParameterError
 
-__all__ = ["DesignSpec", "configure", "plot_design", "read_design_spec", "run"]
+__all__ = ["DesignSpec", "read_design_spec"]
 
 TOP_KEYS = ("case", "params", "speeds", "objective", "method", "max_iter", "cells", "sharpness", "start", "bounds",
             "constraints", "ramp")
@@ -157,88 +146,3 @@ def read_design_spec(path) -> DesignSpec:
     return DesignSpec(case=case, params=params, speeds=speeds, bounds=bounds, constraints=cons,
                       objective=objective, method=method, max_iter=int(max_iter), cells=cells, sharpness=float(sharp),
                       ramp=ramp)
-
-
-def configure(p: argparse.ArgumentParser) -> None:
-    p.add_argument("spec", metavar="DESIGN.toml", help="the design specification (see 'ehl-jax design --help' and "
-                                                       "ehl_jax.fitting.design_command)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output directory (created if needed)")
-    p.add_argument("--cells", type=int, default=None, metavar="N", help="grid cells (overrides the spec's)")
-    p.add_argument("--max-iter", type=int, default=None, metavar="N", help="iteration limit (overrides the spec's)")
-    p.add_argument("--method", choices=("slsqp", "penalty"), default=None,
-                   help="SLSQP with exact constraints or a quadratic penalty with L-BFGS-B (overrides the spec's)")
-
-
-def run(args: argparse.Namespace) -> int:
-    from .. import cli, io
-    from .._compile_clock import Stopwatch
-    from ..line_contact.grid import Numerics
-    from .design import optimize_design
-
-    say = cli.Progress(args.quiet)
-    spec = read_design_spec(args.spec)
-    cells = args.cells if args.cells is not None else spec.cells
-    if cells is not None and cells < cli.MIN_CELLS:
-        raise ParameterError("--cells", cells, "", f"an integer >= {cli.MIN_CELLS}")
-    if args.max_iter is not None and args.max_iter < 1:
-        raise ParameterError("--max-iter", args.max_iter, "", "an integer >= 1")
-    out = cli._out_dir(args.out)
-    num = Numerics() if cells is None else Numerics(n_cells=int(cells))
-    tab = cli.prepare_tables(spec.case, say)
-    say(f"design of {', '.join(spec.params)} for case {spec.case.name!r}: objective {spec.objective}, "
-        f"{len(spec.constraints)} constraint(s), {spec.speeds.size} speeds, {num.n_cells} cells (a process's first "
-        "evaluation builds the XLA programs: a minute or more on a cold cache) ...")
-    with Stopwatch("design", live=False) as sw:
-        res = optimize_design(spec.case, spec.speeds, spec.params, bounds=spec.bounds, constraints=spec.constraints,
-                              objective=spec.objective, sharpness=spec.sharpness, numerics=num, tables=tab,
-                              method=args.method or spec.method, max_iter=args.max_iter or spec.max_iter,
-                              ramp=spec.ramp, progress=not args.quiet)
-    say(f"  {sw.split()}")
-    for line in res.summary().splitlines():
-        say(line)
-    cli._start_outputs(out)
-    doc = {"command": args.argv, "spec": str(args.spec), "start_case": spec.case.to_dict(),
-           "designed_case": res.case.to_dict(), "numerics": io.numerics_dict(num), "summary": res.summary(),
-           **res.to_dict()}
-    io.atomic_write_text(out / "design.json", json.dumps(io._plain(doc), indent=2, ensure_ascii=False) + "\n")
-    plot_design(res, out / "design.png")
-    files = ["design.json", "design.png", "case.json"]
-    io.write_case_json(out / "case.json", res.case, command=args.argv, numerics=num, files=files,
-                       extra={"design": {"params": list(spec.params), "values": res.values,
-                                         "feasible": res.feasible, "spec": str(args.spec)}})
-    say(f"wrote {', '.join(str(out / f) for f in files)}")
-    return 0
-
-
-def plot_design(result, path, title: str | None = None):
-    """μ and minimum gap against log10 v, start dashed and design solid, the friction peak of each marked and every
-    constraint drawn at its speed (a triangle pointing to the allowed side). Returns the path written."""
-    from ..plotting import GAP_LABEL, _figure, _save
-
-    fig = _figure(figsize=(11, 4.4))
-    ax_mu, ax_gap = fig.subplots(1, 2)
-    x = np.log10(np.asarray(result.speeds, dtype=float))
-    for cv, ls, lab, initial in ((result.curves_initial, "--", "start", True), (result.curves, "-", "design", False)):
-        c = "C1" if initial else "C0"
-        ax_mu.plot(x, np.asarray(cv["mu"]), ls, color=c, label=lab)
-        ax_gap.semilogy(x, np.maximum(np.asarray(cv["min_gap"]) * 1e6, 1e-6), ls, color=c, label=lab)
-        p = result.peak(initial=initial)
-        ax_mu.plot(np.log10(p["speed"]), p["mu"], "o", color=c, ms=6,
-                   label=f"{lab} peak {p['mu']:.3g} ({p['regime']})")
-    for con in result.constraints:
-        if con["quantity"] not in ("mu", "min_gap"):
-            continue  # the figure shows mu and the gap; other constraints are in the summary
-        ax, scale = (ax_gap, 1e6) if con["quantity"] == "min_gap" else (ax_mu, 1.0)
-        state = "active" if con["active"] else ("ok" if con["satisfied"] else "violated")
-        ax.plot(np.log10(con["speed"]), con["limit"] * scale, "^" if con["op"] == ">=" else "v", color="k", ms=8,
-                label=f"{con['constraint']} ({state})")
-    ax_mu.set_ylabel(r"friction coefficient $\mu$")
-    ax_gap.set_ylabel(GAP_LABEL)
-    for ax in (ax_mu, ax_gap):
-        ax.set_xlabel(r"$\log_{10}\, v$ (m/s)")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize="small")
-    vals = ", ".join(f"{k} {result.initial[k]:.3g} -> {result.values[k]:.3g}" for k in result.params)
-    fig.suptitle(title or f"design: {vals}", fontsize="medium")
-    fig.tight_layout()
-    return _save(fig, Path(path))
