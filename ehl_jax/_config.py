@@ -1,7 +1,7 @@
 """Global JAX configuration: ehl-jax computes in float64 throughout.
 
 Compiled programs are kept on disk (JAX's persistent compilation cache) in ``$EHL_JAX_CACHE/xla`` (default
-``~/.cache/ehl_jax/xla``): the solvers' programs take 40–150 s to compile on a 2-core CPU, and every CLI call is a
+``~/.cache/ehl_jax/xla``): the solvers' programs take a minute or more to compile, and every CLI call is a
 new process. Only when the user has not configured a JAX cache directory already; ``EHL_JAX_XLA_CACHE=0`` turns
 it off.
 """

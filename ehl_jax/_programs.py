@@ -2,7 +2,7 @@
 without tracing or lowering them again.
 
 A CLI call is a new process. Tracing the Stribeck march and its start (a Newton solve with a structured Jacobian
-inside ``lax.scan``) and lowering them to StableHLO takes ~5 s on a 2-core CPU, every time; the persistent
+inside ``lax.scan``) and lowering them to StableHLO takes seconds, every time; the persistent
 compilation cache (:mod:`ehl_jax._config`) only covers the XLA compile after that. :func:`exported` wraps a jitted
 function so that a *concrete* call (no tracers among its arguments) looks up a serialised export of it in
 ``$EHL_JAX_CACHE/programs`` — keyed by the function, the package source, the JAX version, the backend, the pytree

@@ -40,7 +40,8 @@ STATIC_FIELDS: dict[str, tuple[tuple[str, ...], str]] = {
     "placement": (("stationary", "moving"), "which surface carries the roughness"),
     "flow_model": (("persson", "patir-cheng"), "flow/friction-factor model"),
 }
-#: fields that only enter through the table build (the roughness shape); not differentiable
+#: fields that enter through the table build: the roughness shape (hurst, q0, qr, q1, gamma; not differentiable)
+#: and the φ_f cut-off (cutoff_gap; differentiable, the tables being smooth in ln(u_c/h_rms))
 SHAPE_FIELDS = ("hurst", "q0", "qr", "q1", "gamma", "cutoff_gap")
 
 

@@ -6,7 +6,7 @@ Where the seed leaves a value open, the description says what was assumed.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from .errors import ParameterError
 from .kinematics import AccelDecel, Kinematics, MultiRamp, Sinus
@@ -22,7 +22,6 @@ class TransientPreset:
     kinematics: Kinematics
     t_end: float
     window: tuple | None = None
-    case_overrides: dict = field(default_factory=dict)
     #: the curve under an accelerate–decelerate plot: "steady" (the Stribeck curve of ``ehl_jax.stribeck``; the
     #: CLI falls back to a quasi-steady run if it fails) or "quasi-steady" (a run at 1e-4 m/s² per m/s of v_max)
     overlay: str = "steady"
@@ -30,8 +29,7 @@ class TransientPreset:
     def load_case(self):
         from .case import Case
 
-        c = Case.preset(self.case)
-        return c.replace(**self.case_overrides) if self.case_overrides else c
+        return Case.preset(self.case)
 
     @property
     def stribeck_overlay(self) -> bool:

@@ -146,15 +146,12 @@ def _build_tables(case):
 
 def prepare_tables(case, say: Progress):
     """Tables of ``case`` with a progress message (built in N s, or loaded from the cache)."""
-    try:
-        from ..tabulate import LAST_BUILD_SECONDS  # internal: tells a fresh build from a cache hit
-    except ImportError:
-        LAST_BUILD_SECONDS = None
+    from ..tabulate import LAST_BUILD_SECONDS  # tells a fresh build from a cache hit
 
     t0 = time.perf_counter()
-    before = None if LAST_BUILD_SECONDS is None else dict(LAST_BUILD_SECONDS)
+    before = dict(LAST_BUILD_SECONDS)
     say(f"tables for case {case.name!r} (h_rms = {float(case.h_rms):.3g} m) ...")
     ct = _build_tables(case)
-    how = "ready" if before is None else ("built" if LAST_BUILD_SECONDS != before else "ready (cached)")
+    how = "built" if LAST_BUILD_SECONDS != before else "ready (cached)"
     say(f"  tables {how} in {time.perf_counter() - t0:.1f} s")
     return ct

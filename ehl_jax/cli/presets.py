@@ -62,7 +62,7 @@ def cmd_presets(args: argparse.Namespace) -> int:
         case, desc = tp.load_case(), tp.description
         extra = (f"kinematics: {tp.kinematics.describe()}\nt_end: {tp.t_end:g} s"
                  + (f"\nwindow shown: {tp.window[0]:g} ... {tp.window[1]:g} s" if tp.window else "")
-                 + f"\ncase preset: {tp.case}" + (f" with {tp.case_overrides}" if tp.case_overrides else ""))
+                 + f"\ncase preset: {tp.case}")
     else:
         raise ParameterError("preset", args.name, "", f"one of {', '.join([*PRESETS, *TRANSIENT])}")
     if args.toml:

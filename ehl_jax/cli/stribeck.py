@@ -28,8 +28,8 @@ from ._common import (
 def _solve_stribeck(case, speeds, numerics):
     """One Stribeck curve (an indirection so tests can substitute the solver).
 
-    ``Case.name`` is a static pytree field, so every new name would re-trace and re-compile the jitted solver
-    (~15-20 s each on 2 cores); the case is solved under a neutral name and the name put back into any error.
+    ``Case.name`` is a static pytree field, so every new name would re-trace and re-compile the jitted solver; the
+    case is solved under a neutral name and the name put back into any error.
     """
     from ..solvers.steady import stribeck
 

@@ -176,9 +176,6 @@ class _TransientModel:
     parameters have moved by more than ``regrid`` (in ln value) since, so the grid follows the fit without making
     the misfit jump at every step."""
 
-    #: one run carrying every tangent (jax.vmap over jax.jvp) rather than one jax.jvp run per parameter
-    batch_tangents = True
-
     def __init__(self, data: TimeSeriesData, numerics, tables, options, regrid: float = 0.1):
         import ehl_jax
 
@@ -216,13 +213,10 @@ class _TransientModel:
             return jnp.interp(t_data, jnp.asarray(r.t), jnp.asarray(r.mu))
 
         T = jnp.asarray(_tangents(case, params))
-        if self.batch_tangents:
-            # all tangents in one run: the transient's Python-level stepping sees concrete primals, only the
-            # tangents are batched (measured on the 101-point ramp: the same numbers to 1e-13, 1.9 s vs 2.8 s)
-            y, dy = jax.vmap(lambda t: jax.jvp(f, (base,), (t,)), out_axes=(None, 0))(T)
-            return np.asarray(y), np.asarray(dy)
-        outs = [jax.jvp(f, (base,), (t,)) for t in T]
-        return np.asarray(outs[0][0]), np.stack([np.asarray(o[1]) for o in outs])
+        # all tangents in one run: the transient's Python-level stepping sees concrete primals, only the tangents
+        # are batched (one run instead of one per parameter, the same numbers)
+        y, dy = jax.vmap(lambda t: jax.jvp(f, (base,), (t,)), out_axes=(None, 0))(T)
+        return np.asarray(y), np.asarray(dy)
 
 
 def timeseries_jvp(case, data: TimeSeriesData, params: Sequence[str], numerics: Numerics | None = None,

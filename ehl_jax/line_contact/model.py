@@ -215,7 +215,7 @@ class Model(eqx.Module):
         tridiagonal — dP = z − X·dln π with X = (∂R/∂P)⁻¹ ∂R/∂ln π, z = (∂R/∂P)⁻¹ b_R — leaving the (N+1)² system
         diag(dgap/h) + (k/h) (M diag(∂p_c/∂ln π) − p_ref Y ∂R/∂ln π) in (ln π, u0), Y = M (∂R/∂P)⁻¹: a tridiagonal
         solve with N right-hand sides (a Thomas sweep without pivoting: ∂R/∂P must be diagonally dominant), banded
-        products and an (N+1)² LU. Same LU size as "elastic", 1.3–1.5× its factorisation time at 320 cells.
+        products and an (N+1)² LU. Same LU size as "elastic", a slower factorisation (benchmarks/stribeck.py).
         "dense": partial-pivoting LU of the whole Jacobian (the reference).
         """
         if self.num.linear_solver == "elastic":

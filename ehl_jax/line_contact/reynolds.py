@@ -24,7 +24,7 @@ import jax.numpy as jnp
 from .. import _config  # noqa: F401
 
 
-def face_fluxes(p, gap, S, K, v, grid, eta, couette: str = "upwind"):
+def face_fluxes(p, gap, S, K, v, grid, eta, couette: str = "upwind2"):
     """Fluxes through the N+1 faces (m²/s) and the Poiseuille face conductances K/(12η Δx) (m/(Pa s))."""
     x, f = grid.x, grid.faces
     Kf = 2.0 * K[1:] * K[:-1] / (K[1:] + K[:-1])

@@ -39,8 +39,8 @@ def _openblas_setters():
 def single_thread_blas():
     """Run with one OpenBLAS thread (restored afterwards) unless ``OPENBLAS_NUM_THREADS`` is set.
 
-    The per-step LU of a (2N+1)² Jacobian is small; with the default multi-threaded OpenBLAS on a busy 2-core CPU a
-    201×201 LU measured 125 ms instead of 0.7 ms (threads spinning). No-op where OpenBLAS is not found."""
+    The per-step LU is small; with the default multi-threaded OpenBLAS on a busy CPU its threads spin and a small
+    LU takes a hundred times longer. No-op where OpenBLAS is not found."""
     if "OPENBLAS_NUM_THREADS" in os.environ:
         yield
         return

@@ -2,9 +2,11 @@
 
 * Linear systems by the caller's factorisation (``linsolve``: for the line contact the reduced (N+1)² system of
   :meth:`Model.linear_solver`), or by default an LU of the forward-mode Jacobian.
-* Step control: the step is scaled so that no ln p_cont entry changes by more than ``max_dlog``; then
-  backtracking (halving, Armijo on ½‖F‖²) up to 12 times. A trial step that yields a non-finite residual counts as
-  a failed trial, never as a result.
+* Step control: the step is scaled so that no ln p_cont entry changes by more than ``max_dlog``; then halving
+  (up to 20 times) until Deuflhard's natural-monotonicity test holds, ‖J⁻¹F(y + t·dy)‖ ≤ (1 − t/4)‖dy‖ (the
+  simplified correction with the same factors); failing that, a trial that lowers ‖F‖ (Armijo on ‖F‖) or that
+  is converged is accepted. A trial step that yields a non-finite residual counts as a failed trial, never as a
+  result. After a full, contracting step, chord steps reuse the factors while they contract by ½.
 * Convergence: max-norm of the scaled residual ≤ tol. The returned status says whether it converged, in how many
   iterations, and the final residual, so the caller can retry or report; the root itself is never NaN-poisoned
   silently (a failed solve returns its last finite iterate with ``converged = False``).

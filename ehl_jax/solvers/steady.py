@@ -194,9 +194,9 @@ def _coarse_start(case, tab, v, num: Numerics):
     interpolated to the full grid (:meth:`Model.remap`); the plain rough-Hertz guess where that solve fails.
 
     From the dry guess, Newton spends most of its first solve moving the outlet cavitation front, one or two cells
-    per iteration (the complementarity rows change branch only where the last iterate crossed over): 15 of the 137
-    iterations of the default curve, 21 for steel-silica. On the coarse grid the front has a quarter of the cells to
-    travel at 1/20 the cost per iteration, and from its interpolated solution the full grid needs two iterations."""
+    per iteration (the complementarity rows change branch only where the last iterate crossed over). On the coarse
+    grid the front has a quarter of the cells to travel at a fraction of the cost per iteration, and from its
+    interpolated solution the full grid needs a few iterations."""
     numc = dataclasses.replace(num, n_cells=num.n_cells // COARSE_FACTOR)
     ct = CaseTables(tab, case)
     coarse = Model.build(ct, v, numc)

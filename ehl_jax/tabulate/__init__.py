@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 
 import equinox as eqx
@@ -155,12 +154,6 @@ class CaseTables(eqx.Module):
         """α and β of the large-gap law p_cont ≈ βE* exp(−αū/h_rms) (spec §5.4) for this h_rms."""
         beta = self.tab.beta_over_xi * self.tab.xi_hat * float(self.case.h_rms)
         return self.tab.alpha, beta
-
-
-def hertz_scales(case) -> tuple[float, float]:
-    """Hertz half-width a (m) and peak pressure p_H (Pa)."""
-    a = (4.0 * case.load * case.radius / (math.pi * case.e_star)) ** 0.5
-    return a, 2.0 * case.load / (math.pi * a)
 
 
 del jax

@@ -45,7 +45,7 @@ Richardson-scaled by 2^p/(2^p − 1), is reported in ``result.error_estimate`` (
 On the seed's Fig. 7 and 9 runs it matched the change of μ under halving all steps of the run to within 20 %.
 
 Performance: the per-step factorisation (the reduced (N+1)² LU of :meth:`Model.linear_solver`) dominates. On a busy 2-core CPU scipy's OpenBLAS
-threads spin (a 201×201 LU took 125 ms instead of 0.7 ms), so :func:`transient` runs with one BLAS thread
+threads spin (a small LU takes a hundred times longer), so :func:`transient` runs with one BLAS thread
 (:func:`single_thread_blas`; set ``OPENBLAS_NUM_THREADS`` to override).
 
 Spatial grid: fixed for the whole run (mass conservation), built from the largest |v| of the kinematics
