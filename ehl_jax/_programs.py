@@ -22,6 +22,7 @@ import pickle
 import tempfile
 from pathlib import Path
 
+import flatbuffers  # noqa: F401 - jax.export serialises with it; without it exports fail at the first save
 import jax
 import jax.numpy as jnp
 

@@ -222,11 +222,12 @@ class Model(eqx.Module):
             return self._elastic_solver(v, tr)
         n, c = self.n, self.ct.case
         if self.num.linear_solver == "dense":
-            def factor(y):
-                return jax.scipy.linalg.lu_factor(self.jacobian(y, v, tr))
+            from ..solvers.newton import dense_lu
 
-            def solve(f, rhs):
-                return jax.scipy.linalg.lu_solve(f, rhs)
+            factor_J, solve = dense_lu()
+
+            def factor(y):
+                return factor_J(self.jacobian(y, v, tr))
 
             return factor, solve
 

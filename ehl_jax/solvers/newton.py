@@ -34,12 +34,31 @@ class NewtonStatus(NamedTuple):
     residual: jax.Array  # max-norm of the final scaled residual
 
 
+def dense_lu():
+    """``(factor(J), solve(factors, b))`` by lineax's partial-pivoting LU: factor once, solve many (the Newton
+    step, its line-search corrections and chord steps share one factorisation); linear in b, so JAX transposes the
+    solve for reverse mode."""
+    import lineax as lx
+
+    lu = lx.LU()
+
+    def factor(J):
+        return lu.init(lx.MatrixLinearOperator(J), {})
+
+    def solve(state, b):
+        return lu.compute(state, b, {})[0]
+
+    return factor, solve
+
+
 def _dense_linsolve(F):
+    factor_J, solve = dense_lu()
+
     def make(args):
         def factor(y):
-            return jax.scipy.linalg.lu_factor(jax.jacfwd(F)(y, args))
+            return factor_J(jax.jacfwd(F)(y, args))
 
-        return factor, jax.scipy.linalg.lu_solve
+        return factor, solve
 
     return make
 

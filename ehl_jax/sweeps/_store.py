@@ -44,6 +44,8 @@ def skeleton(task, params: dict, meta: dict, chunk: int):
 
 
 def create(path, ds, enc) -> None:
+    import zarr  # noqa: F401 - xarray's Zarr backend; a missing install fails here, before any case is computed
+
     ds.to_zarr(str(path), mode="w", encoding=enc, zarr_format=2, consolidated=True)
 
 
