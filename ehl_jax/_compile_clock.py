@@ -114,6 +114,8 @@ class Stopwatch:
         n, s = self.programs, "s" if self.programs != 1 else ""
         if self.cached == 0:
             how = f"compiling {n} XLA program{s} (the slow ones are kept in the cache for the next call)"
+        elif self.cached == n:
+            how = f"loading {n} XLA program{s} from the cache"
         else:
             how = f"preparing {n} XLA program{s} ({self.cached} loaded from the cache, the rest compiled)"
         return (f"done in {self.seconds:.1f} s: {self.compile_seconds:.1f} s {how}, "
