@@ -104,9 +104,23 @@ def test_a_contact_of_a_few_asperities_converges_with_a_warning():
     assert np.all(np.isfinite(np.asarray(r.mu)))
 
 
-def test_speeds_above_100_m_per_s_converge():
-    s = ej.steady(DEFAULT, 300.0)
+def test_speeds_above_100_m_per_s_converge_and_say_the_film_is_not_thin():
+    """300 m/s on the soft default cylinder converges (all load on the fluid) to a film of 0.7 R: the answer comes
+    with a ValidityWarning that names h/R and the speed, since the thin-film model needs h << R (THIN_FILM); an
+    ordinary film (1 m/s, h ~ 16 um = 0.004 R) gives no such warning."""
+    import warnings
+
+    from ehl_jax.solvers.steady import THIN_FILM
+
+    with pytest.warns(ej.ValidityWarning, match="not thin.*v = 300 m/s"):
+        s = ej.steady(DEFAULT, 300.0)
     assert float(s.solid_load_ratio) < 1e-9 and np.isfinite(float(s.mu)) and float(s.min_gap) > 0
+    assert float(s.central_gap) > THIN_FILM * DEFAULT.radius
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ok = ej.steady(DEFAULT, 1.0)
+    assert float(ok.central_gap) < THIN_FILM * DEFAULT.radius
+    assert not [w for w in caught if "not thin" in str(w.message)]
 
 
 def test_rigid_squeeze_after_sliding_follows_the_closed_form():

@@ -288,6 +288,30 @@ def _warn_validity(case) -> None:
                       ValidityWarning, stacklevel=3)
 
 
+#: the largest film, as a fraction of the radius, that the thin-film model covers: the Reynolds equation and the
+#: parabolic gap x²/2R need h ≪ R over the pressure zone √(2Rh)
+THIN_FILM = 0.01
+
+
+def _warn_thick_film(case, speeds, gaps) -> None:
+    """A :class:`~ehl_jax.errors.ValidityWarning` where a converged film is no longer thin (central gap above
+    :data:`THIN_FILM`·R): the answer is the model's, but the model does not apply there."""
+    g = np.atleast_1d(np.asarray(gaps, dtype=float))
+    R = float(case.radius)
+    bad = np.flatnonzero(np.isfinite(g) & (g > THIN_FILM * R))
+    if bad.size:
+        import warnings
+
+        from ..errors import ValidityWarning
+
+        k = int(bad[0])
+        v = float(np.atleast_1d(np.asarray(speeds, dtype=float))[k])
+        warnings.warn(f"the film is not thin: central gap {g[k]:.3g} m = {g[k] / R:.2g} R at v = {v:.3g} m/s "
+                      f"({bad.size} of {g.size} speeds above {THIN_FILM:g} R); the Reynolds equation and the "
+                      "parabolic gap x^2/2R assume h << R, and fluid inertia (neglected) grows with v: results there "
+                      "are outside the model", ValidityWarning, stacklevel=3)
+
+
 def _descent(case, tab, num, v_to):
     """The steady state at v_to (≠ 0) reached from full film (:func:`_descent_through`); (obs, y, ℓ, status,
     residuals) or None."""
@@ -577,6 +601,7 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
             obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
             obs, ys, ells, st, res = _repair(case, tab, num, speeds_np, y0, ell0, obs, ys, ells, st, res)
             jax.block_until_ready((obs, ys))
+        _warn_thick_film(case, speeds_np, obs["central_gap"])
     return StribeckResult(
         speed=speeds_np if speeds_np is not None else sp, iterations=st.iterations, residuals=res, states=ys,
         ell=ells, numerics=num, **{k: obs[k] for k in (*SCALARS, *FIELDS)},
@@ -666,6 +691,7 @@ def steady(case, speed, numerics: Numerics | None = None, tables=None, initial: 
             fixed = _descent(_anonymous(case), tab, num, v)
         if fixed is not None:
             obs, y, ell, st, res = fixed
+            _warn_thick_film(case, [v], obs["central_gap"])
             return SteadyState(speed=v, iterations=st.iterations, residuals=res, state=y, ell=ell, numerics=num,
                                **{k: obs[k] for k in (*SCALARS, *FIELDS)})
         lo = min(abs(v), 1e-7)
