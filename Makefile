@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-slow test-all bench robustness figures clean
+.PHONY: demo test test-slow test-all bench robustness figures docs clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -47,5 +47,13 @@ robustness: $(STAMP)
 figures: $(STAMP)
 	$(BIN)/python benchmarks/paper_figures.py --out out
 
+# the documentation site into site/ (mkdocs-material + mkdocstrings; strict: a broken reference or a warning fails)
+$(VENV)/.docs: $(STAMP)
+	$(BIN)/pip install -q -e ".[docs]"
+	touch $(VENV)/.docs
+
+docs: $(VENV)/.docs
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
+
 clean:
-	rm -rf $(VENV) out .cache
+	rm -rf $(VENV) out .cache site

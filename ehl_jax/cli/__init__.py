@@ -118,6 +118,7 @@ COMMANDS: dict[str, Command] = {
 
 
 def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
+    """The argument parser of every subcommand in :data:`COMMANDS`."""
     from .. import __version__
 
     parser = _Parser(prog=prog, description="Mean-field elastohydrodynamics of rough soft line contacts.")

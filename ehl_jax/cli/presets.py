@@ -38,6 +38,7 @@ def _first_sentence(text: str) -> str:
 
 
 def cmd_presets(args: argparse.Namespace) -> int:
+    """``ehl-jax presets [NAME [--toml]]``: the two preset tables, one preset in full, or its TOML."""
     from ..case import Case
     from ..presets import PRESETS
     from ..transient_presets import PRESETS as TRANSIENT

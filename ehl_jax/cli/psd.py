@@ -27,6 +27,7 @@ def _configure_psd(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_psd(args: argparse.Namespace) -> int:
+    """``ehl-jax psd``: psd.csv, psd.png and psd.json (written last) of one or several topography files."""
     import json
     import warnings
 

@@ -118,6 +118,7 @@ def _configure_stribeck(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_stribeck(args: argparse.Namespace) -> int:
+    """``ehl-jax stribeck``: stribeck.csv (and one CSV per compared case), stribeck.png, case.json last."""
     say = Progress(args.quiet)
     speeds = parse_speeds(args.speeds)
     _check_cells(args.cells)

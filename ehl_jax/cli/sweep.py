@@ -23,6 +23,7 @@ def _configure_sweep(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """``ehl-jax sweep``: the sweep of a TOML specification into a Zarr store (resumable)."""
     from ..sweeps import FAILED, sweep
     from ..sweeps.spec import read_spec
 
@@ -46,6 +47,7 @@ def _configure_sweep_plot(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_sweep_plot(args: argparse.Namespace) -> int:
+    """``ehl-jax sweep-plot``: maps of boundary mu, peak mu and min gap against two swept parameters."""
     from ..plotting import plot_sweep_map
     from ..sweeps import open_sweep
 

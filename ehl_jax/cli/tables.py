@@ -50,6 +50,7 @@ def _configure_tables(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_tables(args: argparse.Namespace) -> int:
+    """``ehl-jax tables``: tables.csv, tables.png and case.json (last) of a case."""
     say = Progress(args.quiet)
     if args.points < 2:
         raise ParameterError("--points", args.points, "", "an integer >= 2")

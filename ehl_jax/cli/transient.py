@@ -201,6 +201,7 @@ def _configure_transient(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_transient(args: argparse.Namespace) -> int:
+    """``ehl-jax transient``: transient.csv, fields.npz, the figures and case.json (last) of one run."""
     say = Progress(args.quiet)
     _check_cells(args.cells)
     if not (math.isfinite(args.dt_scale) and args.dt_scale > 0):
