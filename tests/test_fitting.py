@@ -205,10 +205,38 @@ def test_vmap_over_cases_equals_loop(tab, truth_curve):
              TRUTH.replace(viscosity=0.2, youngs_modulus=5e6, name="")]
     batch = jax.tree_util.tree_map(lambda *xs: jnp.stack([jnp.asarray(x, dtype=jnp.float64) for x in xs]), *cases)
     with single_thread_blas():  # small LUs: multi-threaded OpenBLAS spins on a busy CPU (measured 80× slower)
-        mu_b = jax.vmap(lambda c: ej.stribeck(c, jnp.asarray(path), numerics=NUM, tables=tab).mu)(batch)
+        rb = jax.vmap(lambda c: ej.stribeck(c, jnp.asarray(path), numerics=NUM, tables=tab))(batch)
+    assert isinstance(rb, ej.StribeckResult) and np.asarray(rb.converged).all()  # a pytree: it leaves vmap
+    mu_b = rb.mu
     loop = [stribeck_jvp(c, SPEEDS, ("tau_contact", "h_rms"), NUM, tab)[0]["mu"] for c in cases]
     for b, ref in zip(np.asarray(mu_b), loop):
         np.testing.assert_allclose(b[idx], ref, rtol=1e-9, atol=0)
+
+
+def test_unconverged_speeds_are_a_status_with_throw_false(tab, monkeypatch):
+    """A speed that no repair reaches (simulated: the march reports speed 7 unconverged and every repair fails)
+    raises ConvergenceError naming it by default; with throw=False the curve comes back with converged False there
+    and the message in ``failures``. (60 speeds: the compiled march of the dense fit figure.)"""
+    from ehl_jax.errors import ConvergenceError
+    from ehl_jax.solvers import steady
+
+    real = steady._march_padded
+
+    def march(case, tab_, speeds, y, ell, num):
+        obs, ys, ells, st, res = real(case, tab_, speeds, y, ell, num)
+        bad = jnp.arange(st.converged.shape[0]) == 7
+        return obs, ys, ells, st._replace(converged=st.converged & ~bad), res
+
+    monkeypatch.setattr(steady, "_march_padded", march)
+    monkeypatch.setattr(steady, "_retry", lambda *a, **k: None)
+    monkeypatch.setattr(steady, "_descent_through", lambda *a, **k: iter(()))
+    v = np.geomspace(1e-4, 1.0, 60)
+    with pytest.raises(ConvergenceError, match=f"v = {v[7]:.6g} m/s"):
+        ej.stribeck(TRUTH, v, numerics=NUM, tables=tab)
+    r = ej.stribeck(TRUTH, v, numerics=NUM, tables=tab, throw=False)
+    cv = np.asarray(r.converged)
+    assert not cv[7] and cv.sum() == 59 and len(r.failures) == 1 and f"{v[7]:.6g}" in r.failures[0]
+    assert r[7].converged == cv[7]
 
 
 # -- fitting --------------------------------------------------------------------------------------------------

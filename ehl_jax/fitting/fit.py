@@ -32,7 +32,7 @@ import numpy as np
 
 from .. import _config  # noqa: F401
 from ..case import FIELDS, SHAPE_FIELDS
-from ..errors import ConvergenceError, EhlError, InputFileError, ParameterError
+from ..errors import ConvergenceError, InputFileError, ParameterError
 from ..line_contact.grid import Numerics
 from .data import RigData, TimeSeriesData, load_rig_data
 from .grad import _one_blas_thread
@@ -83,10 +83,12 @@ def _stribeck_jvp(case, tab, speeds, tangents, num: Numerics):
 
     def f(vals):
         c = case.replace(**{k: vals[i] for i, k in enumerate(DIFF_FIELDS)})
-        r = stribeck(c, speeds, numerics=num, tables=tab)
-        return jnp.stack([jnp.asarray(getattr(r, k)) for k in OUTPUTS])
+        r = stribeck(c, speeds, numerics=num, tables=tab, throw=False)
+        return jnp.stack([jnp.asarray(getattr(r, k)) for k in OUTPUTS]), r.converged
 
-    return jax.vmap(lambda t: jax.jvp(f, (base,), (t,)), out_axes=(None, 0))(tangents)
+    # the status of the primal solves (the same for every tangent) comes back with the values
+    (y, ok), (dy, _) = jax.vmap(lambda t: jax.jvp(f, (base,), (t,)), out_axes=((None, None), 0))(tangents)
+    return y, dy, ok
 
 
 def stribeck_path(speeds, lead_in: int = 2, max_ratio: float = 10.0 ** 0.5, min_len: int = 8):
@@ -146,18 +148,15 @@ def stribeck_jvp(case, speeds, params: Sequence[str] = (), numerics: Numerics | 
     tab = _table(case, tables)
     path, idx = stribeck_path(speeds)
     T = _tangents(case, params) if params else np.zeros((1, len(DIFF_FIELDS)))
-    try:
-        with _one_blas_thread(()):
-            y, dy = _stribeck_jvp(_anonymous(case), tab, jnp.asarray(path), jnp.asarray(T), num)
-            y, dy = np.asarray(y), np.asarray(dy)
-    except EhlError:
-        raise
-    except Exception as e:
-        if "converge" not in str(e):
-            raise
+    with _one_blas_thread(()):
+        y, dy, ok = _stribeck_jvp(_anonymous(case), tab, jnp.asarray(path), jnp.asarray(T), num)
+        y, dy, ok = np.asarray(y), np.asarray(dy), np.asarray(ok)
+    if not ok.all():
+        k = int(np.flatnonzero(~ok)[0])
         raise ConvergenceError(
-            f"steady solve did not converge on the path {path[0]:.3g} ... {path[-1]:.3g} m/s for "
-            + ", ".join(f"{k} = {float(getattr(case, k)):.6g}" for k in DIFF_FIELDS), case=case) from None
+            f"steady solve did not converge at v = {path[k]:.3g} m/s on the path {path[0]:.3g} ... {path[-1]:.3g} "
+            "m/s for " + ", ".join(f"{k} = {float(getattr(case, k)):.6g}" for k in DIFF_FIELDS), case=case,
+            speed=float(path[k]))
     vals = {k: y[i][idx] for i, k in enumerate(OUTPUTS)}
     ders = {k: dy[:, i][:, idx] for i, k in enumerate(OUTPUTS)} if params else {}
     return vals, ders

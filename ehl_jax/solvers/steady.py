@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
 from functools import partial
 
 import equinox as eqx
@@ -340,9 +339,12 @@ def _check_speeds(speeds) -> np.ndarray:
     return s
 
 
-@dataclass
-class StribeckResult:
-    """Steady states at each speed. Scalars are arrays over speed (SI units); fields are (n_speeds, N) arrays."""
+class StribeckResult(eqx.Module):
+    """Steady states at each speed. Scalars are arrays over speed (SI units); fields are (n_speeds, N) arrays.
+
+    A pytree (an equinox Module): it leaves ``jax.jit`` and ``jax.vmap``. ``converged`` (bool per speed) is the
+    status of each solve; with ``throw=False`` a curve that did not converge everywhere is returned with it (and
+    ``failures``: the error message of each failed speed) instead of raising."""
 
     speed: np.ndarray
     mu: object
@@ -362,18 +364,22 @@ class StribeckResult:
     contact_area: object
     iterations: object
     residuals: object  # (n_speeds, 3): max-norm of gap, Reynolds, load residuals
-    states: object = field(repr=False, default=None)
-    ell: object = field(repr=False, default=None)
-    numerics: Numerics = field(repr=False, default=None)
+    states: object = eqx.field(repr=False, default=None)
+    ell: object = eqx.field(repr=False, default=None)
+    numerics: Numerics = eqx.field(repr=False, default=None, static=True)
+    converged: object = None
+    failures: tuple = eqx.field(default=(), static=True)
 
     def __getitem__(self, i) -> "SteadyState":
         d = {k: getattr(self, k)[i] for k in (*SCALARS, *FIELDS, "iterations", "residuals")}
-        return SteadyState(speed=self.speed[i], state=self.states[i], ell=self.ell[i], numerics=self.numerics, **d)
+        cv = None if self.converged is None else self.converged[i]
+        return SteadyState(speed=self.speed[i], state=self.states[i], ell=self.ell[i], numerics=self.numerics,
+                           converged=cv, **d)
 
 
-@dataclass
-class SteadyState:
-    """One steady state: scalars and fields in SI units, plus the solver state (for warm starts)."""
+class SteadyState(eqx.Module):
+    """One steady state: scalars and fields in SI units, plus the solver state (for warm starts). A pytree (an
+    equinox Module); ``converged`` is the status of its solve."""
 
     speed: float
     mu: object
@@ -393,9 +399,10 @@ class SteadyState:
     contact_area: object
     iterations: object
     residuals: object
-    state: object = field(repr=False, default=None)
-    ell: object = field(repr=False, default=None)
-    numerics: Numerics = field(repr=False, default=None)
+    state: object = eqx.field(repr=False, default=None)
+    ell: object = eqx.field(repr=False, default=None)
+    numerics: Numerics = eqx.field(repr=False, default=None, static=True)
+    converged: object = None
 
 
 #: pseudo-transient continuation: first and last implicit-Euler step (s), growth after a converged step, cut after
@@ -561,7 +568,8 @@ def _retry(case, tab, num, v_from, y_from, ell_from, v_to, levels=(4, 16)):
     return None
 
 
-def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initial: SteadyState | None = None):
+def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initial: SteadyState | None = None,
+             throw: bool = True):
     """Steady states over ``speeds`` (m/s), solved in the given order by continuation.
 
     Starts from the dry rough-Hertz state (or ``initial``); speeds the march cannot reach are repaired (the descent
@@ -571,6 +579,11 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
     primal values with every repair, then each speed is re-solved from its root for the tangents; inside
     ``jax.jit`` it is the plain march (no Python-level repair can run there). The shape fields (hurst, q0, qr, q1,
     gamma) must be concrete (see :func:`ehl_jax.grad`).
+
+    ``throw``: a speed that does not converge (after every repair) raises :class:`~ehl_jax.ConvergenceError`
+    (inside ``jax.jit``: a runtime error). ``throw=False`` returns the curve instead, with
+    ``StribeckResult.converged`` False at those speeds (and, outside jit, their messages in ``failures``); their
+    values are the last iterates, not solutions.
     """
     num = numerics or Numerics()
     tab = tables if tables is not None else table_for(case)
@@ -593,28 +606,34 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
             obs, ys, ells, st, res = _at_roots_padded(case, tab, sp, base.states, base.ell, num)
         else:
             obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
-        obs = eqx.error_if(obs, ~jnp.all(st.converged), "ehl_jax.stribeck: a steady Newton solve did not converge")
+        if throw:
+            obs = eqx.error_if(obs, ~jnp.all(st.converged),
+                               "ehl_jax.stribeck: a steady Newton solve did not converge")
+        failures = ()
     else:
         from ._blas import single_thread_blas  # small dense LUs: threads only spin (see there)
 
         with single_thread_blas():
             obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
-            obs, ys, ells, st, res = _repair(case, tab, num, speeds_np, y0, ell0, obs, ys, ells, st, res)
+            obs, ys, ells, st, res, failures = _repair(case, tab, num, speeds_np, y0, ell0, obs, ys, ells, st, res,
+                                                        throw)
             jax.block_until_ready((obs, ys))
-        _warn_thick_film(case, speeds_np, obs["central_gap"])
+        _warn_thick_film(case, speeds_np, np.where(np.asarray(st.converged), np.asarray(obs["central_gap"]), np.nan))
     return StribeckResult(
         speed=speeds_np if speeds_np is not None else sp, iterations=st.iterations, residuals=res, states=ys,
-        ell=ells, numerics=num, **{k: obs[k] for k in (*SCALARS, *FIELDS)},
+        ell=ells, numerics=num, converged=st.converged, failures=failures,
+        **{k: obs[k] for k in (*SCALARS, *FIELDS)},
     )
 
 
-def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
+def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res, throw: bool = True):
     """Retry the speeds whose Newton solve failed, in order: each from the last converged speed before it
     (:func:`_retry`); after a repair the speeds beyond it are marched again from the repaired state (the
-    continuation had carried on from the older state) while any of them had failed."""
+    continuation had carried on from the older state) while any of them had failed. A speed that cannot be
+    repaired raises (``throw``) or is left unconverged, its message in the returned ``failures``."""
     conv = np.asarray(st.converged)
     if conv.all():
-        return obs, ys, ells, st, res
+        return obs, ys, ells, st, res, ()
     obs = jax.tree_util.tree_map(np.array, obs)
     ys, ells, res = np.array(ys), np.array(ells), np.array(res)
     it, cv, rn = np.array(st.iterations), conv.copy(), np.array(st.residual)
@@ -626,8 +645,12 @@ def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
         it[k], cv[k], rn[k] = s.iterations, s.converged, s.residual
 
     descended: set[int] = set()
-    while not cv.all():
-        k = int(np.flatnonzero(~cv)[0])
+    given_up: dict[int, str] = {}
+    while True:
+        todo = [j for j in np.flatnonzero(~cv) if int(j) not in given_up]
+        if not todo:
+            break
+        k = int(todo[0])
         if speeds[k] != 0 and k not in descended:
             # every failed speed from k on, of v_k's sign, marched down from full film in one go
             descended.add(k)
@@ -646,13 +669,14 @@ def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
         fixed = _retry(case, tab, num, v_from, jnp.asarray(y_from), jnp.asarray(ell_from), speeds[k])
         if fixed is None:
             regime, why = difficulty(case, speeds[k], first=not prev)
-            raise ConvergenceError(
-                f"steady solve did not converge at speed v = {speeds[k]:.6g} m/s ({regime}): "
-                f"max scaled residuals gap {res[k][0]:.3g}, Reynolds {res[k][1]:.3g}, load {res[k][2]:.3g} "
-                f"after {it[k]} Newton iterations, also with the march down from full film, pseudo-transient "
-                f"continuation and sub-stepping from v = {v_from:.6g} m/s. {why}",
-                speed=float(speeds[k]), residuals=res[k].tolist(), regime=regime,
-            )
+            msg = (f"steady solve did not converge at speed v = {speeds[k]:.6g} m/s ({regime}): "
+                   f"max scaled residuals gap {res[k][0]:.3g}, Reynolds {res[k][1]:.3g}, load {res[k][2]:.3g} "
+                   f"after {it[k]} Newton iterations, also with the march down from full film, pseudo-transient "
+                   f"continuation and sub-stepping from v = {v_from:.6g} m/s. {why}")
+            if throw:
+                raise ConvergenceError(msg, speed=float(speeds[k]), residuals=res[k].tolist(), regime=regime)
+            given_up[k] = msg
+            continue
         store(k, *fixed)
         rest = speeds[k + 1:]
         if rest.size and not cv[k + 1:].all():
@@ -665,7 +689,7 @@ def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res):
                       jax.tree_util.tree_map(lambda a, i=i: a[i], s2), r2[i])
     from .newton import NewtonStatus
 
-    return obs, ys, ells, NewtonStatus(cv, it, rn), res
+    return obs, ys, ells, NewtonStatus(cv, it, rn), res, tuple(given_up[k] for k in sorted(given_up))
 
 
 def steady(case, speed, numerics: Numerics | None = None, tables=None, initial: SteadyState | None = None):
@@ -693,7 +717,7 @@ def steady(case, speed, numerics: Numerics | None = None, tables=None, initial: 
             obs, y, ell, st, res = fixed
             _warn_thick_film(case, [v], obs["central_gap"])
             return SteadyState(speed=v, iterations=st.iterations, residuals=res, state=y, ell=ell, numerics=num,
-                               **{k: obs[k] for k in (*SCALARS, *FIELDS)})
+                               converged=st.converged, **{k: obs[k] for k in (*SCALARS, *FIELDS)})
         lo = min(abs(v), 1e-7)
         path = np.geomspace(lo, abs(v), max(2, int(np.ceil(np.log10(abs(v) / lo))) + 1)) * (1 if v > 0 else -1)
         return stribeck(case, path, num, tab)[-1]
