@@ -53,6 +53,7 @@ $(VENV)/.docs: $(STAMP)
 	touch $(VENV)/.docs
 
 docs: $(VENV)/.docs
+	$(BIN)/python docs/make_home.py
 	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict
 
 clean:

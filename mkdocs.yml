@@ -4,6 +4,8 @@ repo_name: ehl-jax
 docs_dir: docs
 site_dir: site
 strict: true
+exclude_docs: |
+  make_home.py
 theme:
   name: material
   features:
