@@ -90,9 +90,12 @@ def test_ncp_functions_vanish_exactly_on_the_smoothed_complementarity_set():
         assert np.all(np.asarray(f(-on[0], on[1], eps)) < 0) and np.all(np.asarray(f(on[0], -on[1], eps)) < 0)
 
 
+@pytest.mark.slow
 def test_chks_and_fischer_burmeister_give_the_same_stribeck_curve():
     """Same complementarity (p·R = ε²), different Newton paths: the curves agree to the Newton tolerance (measured
-    ≤ 4e-6 relative at 320 cells; the solid load ratio is the most sensitive, where it is small)."""
+    ≤ 4e-6 relative at 320 cells; the solid load ratio is the most sensitive, where it is small). Slow: two
+    compiles; the default suite checks the Fischer–Burmeister rows and their Jacobian in
+    test_structured_jacobian_and_schur_solve."""
     speeds = np.geomspace(1e-6, 1.0, 8)
     a = ej.stribeck(CASE, speeds, numerics=ej.Numerics(n_cells=96))
     b = ej.stribeck(CASE, speeds, numerics=ej.Numerics(n_cells=96, complementarity="fb"))

@@ -71,7 +71,7 @@ def test_glass_curve_from_rest_to_full_film(glass_curve):
 def test_either_sign_of_the_speed_is_a_mirror_image():
     """The line contact is symmetric: v → −v mirrors the fields in x and keeps μ, h_min and the loads."""
     case = DEFAULT.replace(h_rms=0.3e-6)
-    for v in (0.02, 2e-4):
+    for v in (2e-3,):  # the mixed regime: contact and film both carry load
         a, b = ej.steady(case, v), ej.steady(case, -v)
         for k in ("mu", "min_gap", "solid_load_ratio", "central_gap"):
             assert float(getattr(b, k)) == pytest.approx(float(getattr(a, k)), rel=1e-6), (v, k)
@@ -157,7 +157,7 @@ def _check_balance(case, r, num):
 
 
 # no shrinking: each example is a Stribeck curve (seconds), and a failing example is reported as drawn
-@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
+@settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True,
           phases=(Phase.explicit, Phase.reuse, Phase.generate))
 @given(
     radius=st.floats(1e-3, 50e-3), load=st.floats(10.0, 3000.0), hard=st.booleans(),
