@@ -198,3 +198,22 @@ def test_gradient_of_a_smooth_contact_matches_central_differences():
     fd = (float(f(GLASS.replace(viscosity=GLASS.viscosity * (1 + eps))))
           - float(f(GLASS.replace(viscosity=GLASS.viscosity * (1 - eps))))) / (2 * eps * GLASS.viscosity)
     assert float(g) == pytest.approx(fd, rel=1e-5)
+
+
+def test_the_thick_film_warning_names_the_first_time_of_a_transient():
+    """The transient's check (the same helper, on its time series): the first time point above THIN_FILM·R is
+    named with its speed and the count; nothing is said for a thin film. (A run at 300 m/s on 80 cells, 1e-4 s
+    from the steady film, warns like this: measured, not run here for its compile.)"""
+    import warnings
+
+    from ehl_jax.solvers.steady import THIN_FILM, _warn_thick_film
+
+    R = float(DEFAULT.radius)
+    t = np.linspace(0.0, 1.0, 5)
+    v = np.array([0.0, 10.0, 100.0, 300.0, 300.0])
+    gaps = np.array([1e-9, 1e-5, 0.5 * THIN_FILM * R, 2 * THIN_FILM * R, 3 * THIN_FILM * R])
+    with pytest.warns(ej.ValidityWarning, match=r"not thin.*at t = 0\.75 s \(v = 300 m/s\) \(2 of 5 time points"):
+        _warn_thick_film(DEFAULT, v, gaps, at="t", times=t)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _warn_thick_film(DEFAULT, v, np.minimum(gaps, 0.5 * THIN_FILM * R), at="t", times=t)

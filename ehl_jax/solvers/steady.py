@@ -292,9 +292,10 @@ def _warn_validity(case) -> None:
 THIN_FILM = 0.01
 
 
-def _warn_thick_film(case, speeds, gaps) -> None:
+def _warn_thick_film(case, speeds, gaps, at: str = "v", times=None) -> None:
     """A :class:`~ehl_jax.errors.ValidityWarning` where a converged film is no longer thin (central gap above
-    :data:`THIN_FILM`·R): the answer is the model's, but the model does not apply there."""
+    :data:`THIN_FILM`·R): the answer is the model's, but the model does not apply there. ``at="t"`` with ``times``
+    names the first time instead of the speed (transients)."""
     g = np.atleast_1d(np.asarray(gaps, dtype=float))
     R = float(case.radius)
     bad = np.flatnonzero(np.isfinite(g) & (g > THIN_FILM * R))
@@ -305,8 +306,10 @@ def _warn_thick_film(case, speeds, gaps) -> None:
 
         k = int(bad[0])
         v = float(np.atleast_1d(np.asarray(speeds, dtype=float))[k])
-        warnings.warn(f"the film is not thin: central gap {g[k]:.3g} m = {g[k] / R:.2g} R at v = {v:.3g} m/s "
-                      f"({bad.size} of {g.size} speeds above {THIN_FILM:g} R); the Reynolds equation and the "
+        where = f"v = {v:.3g} m/s" if at == "v" else f"t = {float(np.asarray(times)[k]):.3g} s (v = {v:.3g} m/s)"
+        what = "speeds" if at == "v" else "time points"
+        warnings.warn(f"the film is not thin: central gap {g[k]:.3g} m = {g[k] / R:.2g} R at {where} "
+                      f"({bad.size} of {g.size} {what} above {THIN_FILM:g} R); the Reynolds equation and the "
                       "parabolic gap x^2/2R assume h << R, and fluid inertia (neglected) grows with v: results there "
                       "are outside the model", ValidityWarning, stacklevel=3)
 

@@ -21,7 +21,7 @@ from ...kinematics import as_kinematics
 from ...line_contact.grid import Numerics, length_scale
 from ...tabulate import CaseTables, table_for
 from .._blas import single_thread_blas
-from ..steady import _anonymous, _warn_validity
+from ..steady import _anonymous, _warn_thick_film, _warn_validity
 from ._grid import (
     C_GAP,
     C_MU,
@@ -441,6 +441,8 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
             graph_error = e
         else:
             result.case = dataclasses.replace(case, name=name, psd=psd)
+            if not (traced or differentiating):
+                _warn_thick_film(case, result.speed, result.central_gap, at="t", times=result.t)
             return result
     else:
         graph_error = None
@@ -492,6 +494,8 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
                           error_check=_time.perf_counter() - t_assemble)
     result.case = dataclasses.replace(case, name=name, psd=psd)
     result.wall_time = _time.perf_counter() - wall0
+    if not differentiating:
+        _warn_thick_film(case, result.speed, result.central_gap, at="t", times=result.t)
     return result
 
 
