@@ -67,7 +67,7 @@ class Stopwatch:
     """Elapsed wall time of a block and how much of it went to building XLA programs.
 
     ``with Stopwatch(say, "Stribeck curve") as sw: ...`` prints, on a terminal, a live line every second
-    ("Stribeck curve: 12 s, 9 s of it compiling (3 programs)"); afterwards ``sw.seconds``, ``sw.compile_seconds``,
+    ("Stribeck curve: 12 s, 9 s of it building XLA programs (3 done)"); afterwards ``sw.seconds``, ``sw.compile_seconds``,
     ``sw.programs``, ``sw.cached`` (of them loaded from the persistent cache) and :meth:`split` ("done in 85.2 s:
     78.1 s compiling 5 XLA programs (the slow ones are kept in the cache for the next call), 7.1 s solving").
     """
@@ -95,7 +95,7 @@ class Stopwatch:
     def _tick(self):
         while not self._stop.wait(1.0):
             el, comp, n = self._read()
-            what = f", {comp:.0f} s of it compiling ({n} program{'s' if n != 1 else ''})" if comp >= 0.5 else ""
+            what = f", {comp:.0f} s of it building XLA programs ({n} done)" if comp >= 0.5 else ""
             print(f"\r  {self.label}: {el:.0f} s{what} ...\033[K", end="", file=self.stream, flush=True)
 
     def __exit__(self, *exc):

@@ -372,7 +372,7 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
 
     say = log or (lambda msg: None)
     say(f"evaluating the model at the start values ({sum(len(d) for d in datasets)} points, {num.n_cells} cells) ...")
-    with Stopwatch("start evaluation", live=log is not None) as sw:
+    with Stopwatch("start evaluation", live=None if log is not None else False) as sw:
         first = prob(z0)
     say(f"  start evaluation {sw.split()}")
     if first is None:
@@ -428,7 +428,7 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
     if grid_check is not False and grid_check is not None:
         cells = 2 * num.n_cells if grid_check is True else int(grid_check)
         say(f"grid check: the fit repeated on {cells} cells ...")
-        with Stopwatch("grid check", live=log is not None) as sw:
+        with Stopwatch("grid check", live=None if log is not None else False) as sw:
             res.grid_check, res.grid_check_note = _grid_check(prob, z, lo, hi, values, cells, num)
         say(f"  grid check {sw.split()}")
         res.seconds = time.perf_counter() - t_start
