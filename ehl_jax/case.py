@@ -270,6 +270,28 @@ class Case(eqx.Module):
         return d
 
 
+def read_spec_file(path, what: str, keys) -> dict:
+    """The table of a specification TOML (a sweep, a design): unknown top-level keys are an InputFileError that
+    names the file and lists the valid ``keys``."""
+    data = read_toml(Path(path), what)
+    unknown = [k for k in data if k not in keys]
+    if unknown:
+        raise InputFileError(f"{path}: unknown key {unknown[0]!r}; valid keys: {', '.join(keys)}")
+    return data
+
+
+def case_of_spec(spec, path) -> "Case":
+    """The ``case`` of a specification file at ``path``: a preset name, or a case TOML relative to that file."""
+    from .presets import PRESETS
+
+    if not isinstance(spec, str):
+        raise InputFileError(f"{path}: case must be a preset name or a case file name, got {spec!r}")
+    if spec not in PRESETS:
+        p = Path(spec)
+        spec = str(p if p.is_absolute() else Path(path).parent / p)
+    return Case.from_spec(spec)
+
+
 def _toml_string(s: str) -> str:
     return '"' + str(s).replace("\\", "\\\\").replace('"', '\\"') + '"'
 

@@ -59,18 +59,14 @@ class DesignSpec:
 
 def read_design_spec(path) -> DesignSpec:
     """Read a design TOML; every error names the file and the key."""
-    from ..case import Case, read_toml
+    from ..case import case_of_spec, read_spec_file
     from ..io import parse_speeds
     from ..kinematics import parse_kinematics
-    from ..presets import PRESETS
     from .design import Constraint
     from .fit import check_params
 
     path = Path(path)
-    data = read_toml(path, "design")
-    unknown = [k for k in data if k not in TOP_KEYS]
-    if unknown:
-        raise InputFileError(f"{path}: unknown key {unknown[0]!r}; valid keys: {', '.join(TOP_KEYS)}")
+    data = read_spec_file(path, "design", TOP_KEYS)
 
     def need(key, kind, what):
         if key not in data:
@@ -79,13 +75,7 @@ def read_design_spec(path) -> DesignSpec:
             raise InputFileError(f"{path}: {key} must be {what}, got {data[key]!r}")
         return data[key]
 
-    spec = data.get("case", "default")
-    if not isinstance(spec, str):
-        raise InputFileError(f"{path}: case must be a preset name or a case file name, got {spec!r}")
-    if spec not in PRESETS:
-        p = Path(spec)
-        spec = str(p if p.is_absolute() else path.parent / p)
-    case = Case.from_spec(spec)
+    case = case_of_spec(data.get("case", "default"), path)
     start = data.get("start", {})
     if not isinstance(start, dict):
         raise InputFileError(f"{path}: [start] must be a table of field = value")

@@ -41,22 +41,13 @@ class SweepSpec:
 
 def read_spec(path) -> SweepSpec:
     """Read a sweep TOML; every error names the file and the key."""
-    from ..case import Case, read_toml
+    from ..case import case_of_spec, read_spec_file
     from ..line_contact.grid import Numerics
     from ._tasks import StribeckTask, TransientTask
 
     path = Path(path)
-    data = read_toml(path, "sweep")
-    unknown = [k for k in data if k not in TOP_KEYS]
-    if unknown:
-        raise InputFileError(f"{path}: unknown key {unknown[0]!r}; valid keys: {', '.join(TOP_KEYS)}")
-    spec = data.get("case", "default")
-    from ..presets import PRESETS
-
-    if spec not in PRESETS:
-        p = Path(spec)
-        spec = str(p if p.is_absolute() else path.parent / p)
-    base = Case.from_spec(spec)
+    data = read_spec_file(path, "sweep", TOP_KEYS)
+    base = case_of_spec(data.get("case", "default"), path)
     t = data.get("task")
     if not isinstance(t, dict) or t.get("kind") not in TASK_KEYS:
         raise InputFileError(f"{path}: [task] with kind = \"stribeck\" or \"transient\" is required")
