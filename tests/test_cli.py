@@ -289,7 +289,8 @@ def test_write_csv_exact_and_atomic(tmp_path):
 def test_demo_files(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(cli.stribeck, "_solve_stribeck", _fake_result)
     out = tmp_path / "out"
-    # the tables and Stribeck steps (the transient step is exercised in tests/test_transient.py)
+    # the tables and Stribeck steps (the transient step calls the CLI transient functions that tests/test_transient.py
+    # runs; the demo step itself is not run here: a two-period Fig. 9 run costs a minute)
     assert demo.main(["--out", str(out), "--speeds", "1e-7:10:6", "--steps", "tables,stribeck"]) == 0
     names = {p.name for p in out.iterdir()}
     assert names == {"tables.csv", "tables.png", "stribeck.csv", "stribeck_seed-3um.csv", "stribeck.png",
