@@ -10,8 +10,8 @@ Writes into ``--out`` (default ``out/``), in the same formats as the ``ehl-jax``
 * ``case.json`` — parameters of both cases, numerics, command, version, files; written last.
 
 The demo is a list of steps (:data:`STEPS`), each ``step(ctx: DemoContext)`` computing its results and then
-writing its files into ``ctx.out`` and appending their names to ``ctx.files``. More steps (a transient run) are
-added by appending to :data:`STEPS`.
+writing its files into ``ctx.out`` and appending their names to ``ctx.files``; a new step is added by appending
+to :data:`STEPS`.
 """
 
 from __future__ import annotations
