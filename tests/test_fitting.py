@@ -273,19 +273,32 @@ def test_recovery_from_2x_off_start(tab, truth_curve):
     d = res.to_dict()
     json.dumps(d)
     assert d["datasets"][0]["points"] == 30
-    # the grid error: Gauss–Newton steps on twice the cells give the fit there (checked against that fit)
+    # the grid error: the fit on twice the cells (Gauss–Newton steps from the optimum; compared with a full fit
+    # there in test_grid_check_equals_the_fit_on_the_finer_grid)
     gc = res.grid_check
     assert gc["cells"] == 2 * NUM.n_cells and gc["cells_fit"] == NUM.n_cells
+    for k in ("tau_contact", "h_rms"):
+        assert 1e-4 < gc["rel_errors"][k] < 0.1
+        assert gc["errors"][k] == pytest.approx(abs(gc["values"][k] - res.values[k]), rel=1e-12)
+    assert "grid ±" in res.summary() and "statistical" in res.summary()
+    assert len(repr(res).splitlines()) == 1 and len(repr(res)) < 400
+
+
+@pytest.mark.slow
+def test_grid_check_equals_the_fit_on_the_finer_grid(tab, truth_curve):
+    """The grid check's values (Gauss–Newton steps from the 96-cell optimum on 192 cells) equal a full fit on
+    192 cells to 2 % of the shift."""
+    data = StribeckData(speed=SPEEDS, mu=_noisy(truth_curve[0]["mu"]), name="synthetic")
+    res = ej.fit(TRUTH.replace(tau_contact=2e6, h_rms=2e-6), data, ("tau_contact", "h_rms"), numerics=NUM,
+                 tables=tab, progress=False)
+    gc = res.grid_check
     fine = ej.fit(res.case, data, ("tau_contact", "h_rms"), numerics=ej.Numerics(n_cells=gc["cells"]),
                   tables=tab, progress=False, grid_check=False)
     for k in ("tau_contact", "h_rms"):
         shift = fine.values[k] - res.values[k]
-        print(f"{k}: fit on {gc['cells']} cells moves it by {shift / res.values[k]:+.3%}; one-step estimate "
+        print(f"{k}: fit on {gc['cells']} cells moves it by {shift / res.values[k]:+.3%}; the check "
               f"{(gc['values'][k] - res.values[k]) / res.values[k]:+.3%}")
         assert gc["errors"][k] == pytest.approx(abs(shift), rel=0.02, abs=1e-4 * res.values[k])
-        assert 1e-4 < gc["rel_errors"][k] < 0.1
-    assert "grid ±" in res.summary() and "statistical" in res.summary()
-    assert len(repr(res).splitlines()) == 1 and len(repr(res)) < 400
 
 
 def test_poor_fit_and_grid_error_warnings(tab, truth_curve):

@@ -218,10 +218,12 @@ def test_every_preset_converges_from_boundary_to_full_film(preset):
     assert sl[0] > 0.99 and sl[-1] < 0.01 * sl[0] + 1e-3  # boundary lubrication → full film
 
 
+@pytest.mark.slow
 def test_coarse_start_only_moves_where_newton_starts():
     """The march starts from the first speed solved on a quarter of the cells and interpolated
     (steady._coarse_start): the full-grid solve from there reaches the same root as from the rough-Hertz guess, in
-    fewer iterations (measured at the default 320 cells: 2 against 15; at 160 cells 4 against 8)."""
+    fewer iterations (measured at the default 320 cells: 2 against 15; at 160 cells 4 against 8). Slow: it checks
+    an internal of the march (one compile of its own); the march's results are checked by every Stribeck test."""
     from ehl_jax.friction import observables
     from ehl_jax.solvers.steady import _coarse_start, solve_state
 
