@@ -46,6 +46,7 @@ nav:
       - Steady solver: api/steady.md
       - Transient solver: api/transient.md
       - Kinematics: api/kinematics.md
+      - Lubricant rheology: api/rheology.md
       - Friction and observables: api/friction.md
       - Fitting and design: api/fitting.md
       - Sweeps: api/sweeps.md

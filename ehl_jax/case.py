@@ -18,6 +18,7 @@ import numpy as np
 
 from . import _config  # noqa: F401
 from .errors import InputFileError, ParameterError, check_positive, check_range
+from .rheology import PIEZOVISCOSITIES, RHEOLOGIES
 from .roughness.spectrum import SelfAffine, Tabulated, validate_self_affine
 
 #: numeric fields, their SI unit and meaning (also the valid TOML keys)
@@ -26,7 +27,7 @@ FIELDS: dict[str, tuple[str, str]] = {
     "load": ("N/m", "normal load per unit length w = F_N/L"),
     "youngs_modulus": ("Pa", "Young's modulus E of the cylinder"),
     "poisson_ratio": ("-", "Poisson ratio ν of the cylinder"),
-    "viscosity": ("Pa s", "Newtonian viscosity η"),
+    "viscosity": ("Pa s", "viscosity η0 at low shear and ambient pressure (the Newtonian viscosity)"),
     "tau_contact": ("Pa", "shear stress τ1 (σ_f) in the real contact area"),
     "h_rms": ("m", "rms roughness"),
     "hurst": ("-", "Hurst exponent H = 3 − D_f"),
@@ -35,10 +36,27 @@ FIELDS: dict[str, tuple[str, str]] = {
     "q1": ("rad/m", "high cut-off wavenumber"),
     "gamma": ("-", "Yang–Persson elastic-energy correction γ"),
     "cutoff_gap": ("m", "gap cut-off u_c of the friction factor φ_f"),
+    "viscosity_inf": ("Pa s", "infinite-shear viscosity η∞ (carreau-yasuda, cross)"),
+    "relaxation_time": ("s", "time constant λ of the shear thinning, onset at γ̇ = 1/λ (carreau-yasuda, cross, power-law)"),
+    "flow_index": ("-", "flow index n: η ∝ γ̇^(n−1) at high shear (carreau-yasuda, cross, power-law)"),
+    "yasuda_a": ("-", "Yasuda transition exponent a; 2 is Carreau (carreau-yasuda)"),
+    "eyring_stress": ("Pa", "Eyring stress τ0 (eyring)"),
+    "pressure_viscosity": ("1/Pa", "pressure–viscosity coefficient α (barus)"),
+    "roelands_z": ("-", "pressure index z (roelands)"),
+    "roelands_p_ref": ("Pa", "reference pressure p_r (roelands)"),
 }
 STATIC_FIELDS: dict[str, tuple[tuple[str, ...], str]] = {
     "placement": (("stationary", "moving"), "which surface carries the roughness"),
     "flow_model": (("persson", "patir-cheng"), "flow/friction-factor model"),
+    "rheology": (RHEOLOGIES, "shear dependence of the viscosity (ehl_jax.rheology)"),
+    "piezoviscosity": (PIEZOVISCOSITIES, "pressure dependence of the viscosity (ehl_jax.rheology)"),
+}
+#: the fields that each rheology / pressure law uses (validated when it is chosen)
+RHEOLOGY_FIELDS = {
+    "newtonian": (), "carreau-yasuda": ("viscosity_inf", "relaxation_time", "flow_index", "yasuda_a"),
+    "cross": ("viscosity_inf", "relaxation_time", "flow_index"), "power-law": ("relaxation_time", "flow_index"),
+    "eyring": ("eyring_stress",), "none": (), "barus": ("pressure_viscosity",),
+    "roelands": ("roelands_z", "roelands_p_ref"),
 }
 #: fields that enter through the table build: the roughness shape (hurst, q0, qr, q1, gamma; not differentiable)
 #: and the φ_f cut-off (cutoff_gap; differentiable, the tables being smooth in ln(u_c/h_rms))
@@ -82,12 +100,16 @@ SHAPE_IN_TABLES = _ShapeInTables()
 
 
 class Case(eqx.Module):
-    """Rough elastic cylinder on a rigid smooth flat in a Newtonian fluid (line contact), SI units.
+    """Rough elastic cylinder on a rigid smooth flat in a lubricant (line contact), SI units.
 
     Fields (all floats, SI): ``radius`` m, ``load`` N/m, ``youngs_modulus`` Pa, ``poisson_ratio`` –, ``viscosity``
-    Pa·s, ``tau_contact`` Pa, ``h_rms`` m, ``hurst`` –, ``q0``/``qr``/``q1`` rad/m, ``gamma`` –, ``cutoff_gap`` m.
+    Pa·s (η0), ``tau_contact`` Pa, ``h_rms`` m, ``hurst`` –, ``q0``/``qr``/``q1`` rad/m, ``gamma`` –,
+    ``cutoff_gap`` m; the lubricant's rheology (used only by the model chosen, :mod:`ehl_jax.rheology`):
+    ``viscosity_inf`` Pa·s, ``relaxation_time`` s, ``flow_index`` –, ``yasuda_a`` –, ``eyring_stress`` Pa,
+    ``pressure_viscosity`` 1/Pa, ``roelands_z`` –, ``roelands_p_ref`` Pa.
     Static: ``placement`` ("stationary": roughness on the still cylinder, the seed's case; "moving": on the
-    sliding surface), ``flow_model`` ("persson" or "patir-cheng"), ``name`` and ``psd`` (an optional
+    sliding surface), ``flow_model`` ("persson" or "patir-cheng"), ``rheology`` ("newtonian", "carreau-yasuda",
+    "cross", "power-law", "eyring"), ``piezoviscosity`` ("none", "barus", "roelands"), ``name`` and ``psd`` (an optional
     :class:`~ehl_jax.roughness.Tabulated` spectrum whose *shape* replaces the self-affine one; its amplitude is set
     by ``h_rms``).
     """
@@ -105,8 +127,18 @@ class Case(eqx.Module):
     q1: Any = 3e9
     gamma: Any = 0.42
     cutoff_gap: Any = 1e-9
+    viscosity_inf: Any = 0.0
+    relaxation_time: Any = 0.0
+    flow_index: Any = 1.0
+    yasuda_a: Any = 2.0
+    eyring_stress: Any = 0.0
+    pressure_viscosity: Any = 0.0
+    roelands_z: Any = 0.6
+    roelands_p_ref: Any = 1.96e8
     placement: str = eqx.field(static=True, default="stationary")
     flow_model: str = eqx.field(static=True, default="persson")
+    rheology: str = eqx.field(static=True, default="newtonian")
+    piezoviscosity: str = eqx.field(static=True, default="none")
     name: str = eqx.field(static=True, default="custom")
     psd: Tabulated | None = eqx.field(static=True, default=None)
 
@@ -127,12 +159,33 @@ class Case(eqx.Module):
             check_range("poisson_ratio", conc["poisson_ratio"], "-", -1.0, 0.5, lo_open=True, hi_open=False)
         if "gamma" in conc:
             check_range("gamma", conc["gamma"], "-", 0.0, 1.0, lo_open=True, hi_open=False)
+        self._validate_rheology(conc)
         if self.psd is None and all(k in conc for k in ("hurst", "q0", "qr", "q1")):
             validate_self_affine(1.0, conc["hurst"], conc["q0"], conc["qr"], conc["q1"])
         for k, (choices, _) in STATIC_FIELDS.items():
             v = getattr(self, k)
             if v not in choices:
                 raise ParameterError(k, v, "", " or ".join(repr(c) for c in choices))
+
+    def _validate_rheology(self, conc: dict) -> None:
+        """The fields of the chosen rheology and pressure law (the others are unused and not checked)."""
+        used = RHEOLOGY_FIELDS.get(self.rheology, ()) + RHEOLOGY_FIELDS.get(self.piezoviscosity, ())
+        for k in used:
+            if k not in conc:
+                continue
+            v, unit = conc[k], FIELDS[k][0]
+            why = f"for rheology {self.rheology!r}" if k in RHEOLOGY_FIELDS.get(self.rheology, ()) else \
+                f"for piezoviscosity {self.piezoviscosity!r}"
+            if k == "viscosity_inf":
+                eta0 = conc.get("viscosity", math.inf)
+                if not (math.isfinite(v) and 0.0 <= v < eta0):
+                    raise ParameterError(k, v, unit, f"[0, viscosity) = [0, {eta0:g}) {why}")
+            elif k == "flow_index":
+                check_range(k, v, unit, 0.0, 2.0, lo_open=True, hi_open=False)
+            elif k == "pressure_viscosity":
+                check_positive(k, v, unit, allow_zero=True)
+            elif not (math.isfinite(v) and v > 0.0):
+                raise ParameterError(k, v, unit, f"finite and > 0 {why}")
 
     # -- derived quantities ---------------------------------------------------------------------------------
     @property

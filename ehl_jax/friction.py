@@ -8,6 +8,11 @@ Stresses are on the smooth surface (the seed's eq. 8), x-direction, with v the s
   (Galilean transformation, spec §7.4), so the shear term acts with v_rel = v as well while the flux changes
   (φ_s sign). [D]
 
+With a non-Newtonian or pressure-dependent lubricant (:mod:`ehl_jax.rheology`) the Couette part becomes
+−[f(p) η0 ρ φ_f + η(|v|/ū, p) φ_fs] v/ū: φ_f as seed eq. 12, (ū/η0)⟨η(|v|/u)/u⟩ over the separations of P(u) above
+u_c (ρ = :meth:`~ehl_jax.tabulate.CaseTables.viscosity_ratio_of`; spec §8.3 [D]), and φ_fs with the effective
+viscosity at the mean shear rate [D]; the pressure-driven part does not depend on the viscosity.
+
 μ = −sgn(v) ∫τ̄ dx / w, so μ > 0 opposes the motion; μ_contact = τ1 ∫A/A0 dx / w and μ_fluid = μ − μ_contact.
 """
 
@@ -16,6 +21,7 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from . import _config  # noqa: F401
+from .rheology import is_newtonian, pressure_factor, viscosity
 
 
 def pressure_gradient(p, grid):
@@ -36,7 +42,14 @@ def observables(model, y, v) -> dict:
     gap, dx = F["gap"], grid.dx
     dpdx = pressure_gradient(F["p_fluid"], grid)
     sgn = jnp.sign(v)
-    tau_f = -(fac["phi_f"] + fac["phi_fs"]) * c.viscosity * v / gap - 0.5 * fac["phi_fp"] * gap * dpdx
+    if is_newtonian(c):
+        couette = (fac["phi_f"] + fac["phi_fs"]) * c.viscosity
+    else:
+        # seed eq. 12: φ_f averaged with η at the local Couette rate |v|/u over P(u); φ_fs with the effective η
+        f_p = pressure_factor(c, F["p_fluid"])
+        rho = model.ct.viscosity_ratio_of(F["lp"], v)
+        couette = f_p * c.viscosity * rho * fac["phi_f"] + fac["phi_fs"] * viscosity(c, v / gap, F["p_fluid"])
+    tau_f = -couette * v / gap - 0.5 * fac["phi_fp"] * gap * dpdx
     tau_c = -c.tau_contact * F["area"] * sgn
     tau = tau_f + tau_c
     w = c.load

@@ -41,7 +41,11 @@ from .result import FitResult, FitWarning, issue, verdicts
 __all__ = ["DIFF_FIELDS", "FitResult", "FitWarning", "fit", "model_stribeck", "stribeck_jvp", "stribeck_path", "timeseries_jvp"]
 
 #: numeric fields that can be fitted or differentiated (the shape fields enter only through the table build)
-DIFF_FIELDS = ("radius", "load", "youngs_modulus", "poisson_ratio", "viscosity", "tau_contact", "h_rms", "cutoff_gap")
+DIFF_FIELDS = ("radius", "load", "youngs_modulus", "poisson_ratio", "viscosity", "tau_contact", "h_rms", "cutoff_gap",
+               "viscosity_inf", "relaxation_time", "flow_index", "yasuda_a", "eyring_stress", "pressure_viscosity",
+               "roelands_z", "roelands_p_ref")
+#: default fit bounds of fields whose valid range is narrower than the (start/1e3, start·1e3) of the others
+DEFAULT_BOUNDS = {"flow_index": (0.05, 2.0)}
 #: fields fitted in their own units rather than their logarithm
 LINEAR_FIELDS = ("poisson_ratio",)
 #: observables returned per speed by :func:`stribeck_jvp`
@@ -320,7 +324,7 @@ def _bounds(case, params, bounds) -> tuple[np.ndarray, np.ndarray]:
         if k in LINEAR_FIELDS:
             a, b = bounds.get(k, (-0.999, 0.5))
         else:
-            a, b = bounds.get(k, (v / 1e3, v * 1e3))
+            a, b = bounds.get(k, DEFAULT_BOUNDS.get(k, (v / 1e3, v * 1e3)))
         a, b = float(a), float(b)
         if not (a < b) or (k not in LINEAR_FIELDS and a <= 0):
             raise ParameterError(f"bounds[{k}]", (a, b), FIELDS[k][0], "lo < hi" + ("" if k in LINEAR_FIELDS else

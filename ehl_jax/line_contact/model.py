@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
+from ..rheology import is_newtonian, viscosity
 from .elasticity import ElasticOperators, elastic_gap, elastic_operators, influence_matrix
 from .grid import Grid, Numerics, length_scale, make_grid
 from .reynolds import COMPLEMENTARITY, face_fluxes, net_outflow
@@ -127,9 +128,21 @@ class Model(eqx.Module):
             K=gap**3 * fac["phi_p"] + num.phi_floor * h**3, S=gap + h * fac["phi_s"], area=ct.area_of(lp),
         )
 
+    def fluxes(self, F: dict, v):
+        """Face fluxes J (m²/s) and Poiseuille conductances G of the fields ``F`` at sliding speed v (m/s).
+
+        A non-Newtonian or pressure-dependent lubricant enters the Poiseuille term through the effective viscosity
+        of each cell, η(|v|/ū, p_fluid) (:mod:`ehl_jax.rheology`): the conductance ū³φ_p/(12η) at the mean Couette
+        shear rate and the local pressure, the usual lubrication approximation (spec §8.3 [D]; the Poiseuille shear
+        itself does not thin the fluid here). The Couette flux ½vS does not depend on the viscosity."""
+        c = self.ct.case
+        K = F["K"]
+        if not is_newtonian(c):
+            K = K * (c.viscosity / viscosity(c, v / F["gap"], F["p_fluid"]))
+        return face_fluxes(F["p_fluid"], F["gap"], F["S"], K, v, self.grid, c.viscosity, self.num.couette)
+
     def outflow(self, F: dict, v):
-        J, G = face_fluxes(F["p_fluid"], F["gap"], F["S"], F["K"], v, self.grid, self.ct.case.viscosity,
-                           self.num.couette)
+        J, G = self.fluxes(F, v)
         return net_outflow(J), G
 
     def _reynolds_rows(self, lp, P, lu, v, tr):

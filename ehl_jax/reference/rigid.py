@@ -77,6 +77,8 @@ __all__ = [
     "rigid_max_pressure",
     "rigid_min_film",
     "rigid_outlet",
+    "rigid_piezoviscous_load",
+    "rigid_piezoviscous_min_film",
     "rigid_pressure",
 ]
 
@@ -366,3 +368,55 @@ def rigid_friction(h0, R, eta, v, bc="reynolds", cavity="full", x_in=None, x_out
     total = couette + pois
     w = rigid_load(h0, R, eta, v, bc, x_in)
     return {"couette": couette, "poiseuille": pois, "total": total, "mu": abs(total) / w}
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# rigid-piezoviscous (Barus) line contact by the reduced pressure
+def rigid_piezoviscous_load(h0, R, eta, v, alpha, x_in=None):
+    """Load per unit length w(h0) [N/m] with the Barus viscosity η0 e^{αp} (α in 1/Pa), Reynolds outlet.
+
+    The reduced pressure q = (1 − e^{−αp})/α has e^{−αp} dp/dx = dq/dx, so the steady Reynolds equation
+    d/dx(h³/(12η0 e^{αp}) dp/dx) = u_m dh/dx becomes the isoviscous one for q, with the same conditions
+    (q = 0 ⇔ p = 0, q′ = 0 ⇔ p′ = 0): q(x) is :func:`rigid_pressure` and p = −ln(1 − αq)/α (the classical
+    rigid-piezoviscous reduction; finite while α q_max < 1, which is checked). w = ∫p dx by adaptive quadrature
+    in θ = arctan(x/(2Rh0)^{1/2}). α → 0 recovers :func:`rigid_load`.
+    """
+    alpha = float(alpha)
+    th_in, th_end, k = _state(h0, R, "reynolds", x_in)
+    ell = math.sqrt(2.0 * R * h0)
+    scale = 12.0 * eta * 0.5 * abs(float(v)) / h0 * math.sqrt(2.0 * R / h0)
+    q_max = rigid_max_pressure(h0, R, eta, v, "reynolds", x_in)[0]
+    if alpha * q_max >= 1.0:
+        raise ValueError(f"alpha*q_max = {alpha * q_max:.3g} >= 1: the Barus film pressure is unbounded at this h0")
+
+    def p_of(th):
+        d2, d4 = _dI(np.asarray(th), th_in)
+        q = max(float(scale * (d2 - k * d4)), 0.0)
+        return q if alpha == 0.0 else -math.log1p(-alpha * q) / alpha
+
+    val, _ = integrate.quad(lambda th: p_of(th) * ell / math.cos(th) ** 2, th_in, th_end, epsabs=0.0, epsrel=1e-12,
+                            limit=200)
+    return val
+
+
+def rigid_piezoviscous_min_film(R, w, eta, v, alpha, x_in=None):
+    """Minimum film h0 [m] at load w (N/m) with the Barus viscosity (inverse of :func:`rigid_piezoviscous_load`;
+    thicker than the isoviscous film, which brackets it from below)."""
+    h_iso = rigid_min_film(R, w, eta, v, "reynolds", x_in)
+    lo = h_iso
+    hi = 2.0 * h_iso
+    while True:
+        try:
+            if rigid_piezoviscous_load(hi, R, eta, v, alpha, x_in) < w:
+                break
+        except ValueError:
+            pass
+        hi *= 2.0
+    while True:  # the lower end must have a bounded pressure
+        try:
+            rigid_piezoviscous_load(lo, R, eta, v, alpha, x_in)
+            break
+        except ValueError:
+            lo = 0.5 * (lo + hi)
+    return optimize.brentq(lambda h: rigid_piezoviscous_load(h, R, eta, v, alpha, x_in) - w, lo, hi, xtol=1e-18,
+                           rtol=1e-12)

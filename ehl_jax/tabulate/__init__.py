@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
+from ..rheology import shear_viscosity
 from . import cache
 from .interp import Tables
 
@@ -102,6 +103,22 @@ class CaseTables(eqx.Module):
         f = {k: self.tab.factor(k, lp, cols) for k in ("phi_p", "phi_s", "phi_fp", "phi_fs", "phi_f")}
         f["phi_s"] = self.shear_sign * f["phi_s"]
         return f
+
+    def viscosity_ratio_of(self, lp, v):
+        """φ_f(ū, v)/φ_f(ū): the shear-rate average of the viscosity over the gaps of P(u) at sliding speed v (m/s),
+        ⟨η_s(|v|/u)/u⟩/(η0⟨1/u⟩) above the cut-off u_c (seed eq. 12, spec §8.3); 1 for a Newtonian fluid. With the
+        Patir–Cheng factors (no P(u)) the effective-viscosity value η_s(|v|/ū)/η0."""
+        c = self.case
+        if c.rheology == "newtonian":
+            return jnp.ones_like(lp)
+        h = c.h_rms
+
+        def eta_ratio(u_hat):
+            return shear_viscosity(c, v / (h * u_hat)) / c.viscosity
+
+        if c.flow_model == "patir-cheng" or self.tab.pu_weight is None:
+            return eta_ratio(self.tab.s_of_log_pi(lp))
+        return self.tab.viscosity_ratio(lp, jnp.log(c.cutoff_gap / h), eta_ratio)
 
     def _patir_cheng(self, s) -> dict:
         from ..factors import patir_cheng as pc

@@ -101,7 +101,10 @@ def compute_table(
     * scalars 'alpha', 'beta' (p/E* ≈ β e^{−α s} for this spectrum), 'xi' (rms slope), 'beta_over_xi',
       'xi_hat' = ξ/h_rms (1/m), 'h_rms' (m), 'gamma', 'pi_percolation';
     * diagnostics 'norm' (∫P du) and 'mean_ratio' (⟨u⟩_P/ū) (M,), and 'log_pi_ff' (R,) the coarse rows on which
-      P(u) and the factors were evaluated (the factor columns are PCHIP-interpolated in ln π from them).
+      P(u) and the factors were evaluated (the factor columns are PCHIP-interpolated in ln π from them);
+    * P(u) on those rows, in units of h_rms: 'pu_edges' (N+1,) the cell edges (the last one opens the top cell
+      [e_N, ∞)), 'pu_weight' (R, N+1) the ∫P/u du of each cell and 'pu_u' (R, N+1) its representative gap — the
+      quadrature of ⟨η(v/u)/u⟩ (seed eq. 12) for a shear-rate-dependent viscosity.
     """
     grid = grid or TableGrid()
     cut = DEFAULT_CUTOFF_RATIOS if cutoff_ratios is None else np.sort(np.asarray(cutoff_ratios, dtype=float))
@@ -132,6 +135,15 @@ def compute_table(
     # φ_f and φ_fs_c vary over decades near full contact: interpolate their logarithm (they are > 0)
     phi_f = np.exp(_pchip(lpf, np.log(np.maximum(ff["phi_f"], 1e-300)), log_pi))
     phi_fs_c = _pchip(lpf, ff["phi_fs_c"], log_pi)
+    # P(u) itself on the coarse rows, for the shear-rate average of a non-Newtonian φ_f (seed eq. 12, spec §8.3):
+    # the ∫du/u weight of every cell (exact for a piecewise-constant density; the open top cell at its mean) and
+    # its representative gap
+    e = dist.edges
+    a, b = e[:-1], e[1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        per = np.where(a > 0, np.log(b / np.where(a > 0, a, 1.0)) / (b - a), 0.0)
+    pu_weight = np.concatenate([dist.mass[:, :-1] * per[None, :], (dist.mass[:, -1] / dist.u_rep[:, -1])[:, None]],
+                               axis=1)
     ast = contact.asymptote()
     out = {
         "log_pi": log_pi,
@@ -155,5 +167,8 @@ def compute_table(
         "norm": _pchip(lpf, norm_ff, log_pi),
         "mean_ratio": _pchip(lpf, mean_ff, log_pi),
         "log_pi_ff": lpf,
+        "pu_edges": e,
+        "pu_weight": pu_weight,
+        "pu_u": dist.u_rep,
     }
     return out

@@ -85,6 +85,12 @@ class Tables(eqx.Module):
     s_lo: jax.Array  # s at the low-pressure (large gap) end
     s_hi: jax.Array
     ends_lo: dict  # factor values at the large-gap end
+    # P(u) on the coarse rows (units of h_rms): ln π of the rows (R,), cell edges (N+1,), ∫P/u du per cell and the
+    # cell's representative gap (R, N+1); None for tables without them
+    pu_log_pi: jax.Array | None = None
+    pu_edges: jax.Array | None = None
+    pu_weight: jax.Array | None = None
+    pu_u: jax.Array | None = None
     kind: str = eqx.field(static=True, default="persson")
 
     # -- construction ---------------------------------------------------------------------------------------
@@ -125,6 +131,11 @@ class Tables(eqx.Module):
             s_lo=_f64(s[0]),
             s_hi=_f64(s[-1]),
             ends_lo={k: _f64(v[0]) for k, v in cols.items()},
+            **({} if "pu_weight" not in t else dict(
+                pu_log_pi=jnp.asarray(np.asarray(t["log_pi_ff"], float)),
+                pu_edges=jnp.asarray(np.asarray(t["pu_edges"], float)),
+                pu_weight=jnp.asarray(np.asarray(t["pu_weight"], float)),
+                pu_u=jnp.asarray(np.asarray(t["pu_u"], float)))),
             kind=kind,
         )
 
@@ -183,6 +194,39 @@ class Tables(eqx.Module):
                 "phi_fp": 1.0 - (1.0 - end) * r**2,  # 1 − 1.5(h/ū)²
             }[name]
         return jnp.where(lp < lo, big, inner)
+
+
+    def viscosity_ratio(self, lp, log_c, eta_ratio):
+        """The factor by which a shear-rate-dependent viscosity changes φ_f (seed eq. 12, spec §8.3):
+
+            ρ(ln π) = ∫_{u_c}^∞ P(u) [η_s(v/u)/η0] du/u  /  ∫_{u_c}^∞ P(u) du/u,
+
+        so that φ_f(ū, v) = ρ φ_f(ū). ``eta_ratio``: η_s/η0 as a function of u/h_rms (vectorised, the speed inside
+        it); ``log_c`` = ln(u_c/h_rms), clipped to the table's cut-offs. Evaluated by the cell quadrature of P(u)
+        on the coarse rows, cubic in ln π between them; beyond the large-gap row (P(u) narrow around ū):
+        ρ = η_s(v/ū)/η0 · (1 + (c₀ − 1)(s₀/s)²) with c₀ the row's ratio to η_s(v/ū₀)/η0 (→ the plane-Couette
+        value as ū/h_rms grows); beyond the last row the last row's value. Needs the P(u) columns."""
+        c = jnp.exp(jnp.clip(log_c, self.log_c[0], self.log_c[-1]))
+        e = self.pu_edges
+        a, b = e[:-1], e[1:]
+        pos = a > 0.0
+        la = jnp.log(jnp.where(pos, a, 1.0))
+        lb = jnp.log(b)
+        frac = jnp.where(pos, jnp.clip((lb - jnp.log(jnp.maximum(c, jnp.where(pos, a, 1.0)))) / (lb - la), 0.0, 1.0),
+                         0.0)
+        frac = jnp.concatenate([frac, jnp.ones(1)])  # the open top cell lies above any cut-off
+        w = self.pu_weight * frac[None, :]
+        i1 = jnp.sum(w, axis=1)
+        ieta = jnp.sum(w * eta_ratio(self.pu_u), axis=1)
+        rows = jnp.where(i1 > 0.0, ieta / jnp.where(i1 > 0.0, i1, 1.0), 1.0)
+        x = self.pu_log_pi
+        inner = interpax.interp1d(jnp.clip(lp, x[0], x[-1]), x, rows, method="cubic")
+        s = self.s_of_log_pi(lp)
+        s0 = self.s_of_log_pi(x[0])
+        c0 = rows[0] / eta_ratio(s0)
+        r = s0 / jnp.maximum(s, s0)
+        big = eta_ratio(s) * (1.0 + (c0 - 1.0) * r**2)
+        return jnp.where(lp < x[0], big, inner)
 
 
 def _pchip_slopes_jax(x, f):

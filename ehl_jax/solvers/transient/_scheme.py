@@ -37,10 +37,7 @@ def _step_solve(model, v, tr, guess):
 
 
 def _boundary(model: Model, F, v):
-    from ...line_contact.reynolds import face_fluxes
-
-    J, _ = face_fluxes(F["p_fluid"], F["gap"], F["S"], F["K"], v, model.grid, model.ct.case.viscosity,
-                       model.num.couette)
+    J, _ = model.fluxes(F, v)
     return J[-1] - J[0]
 
 
