@@ -42,6 +42,8 @@ def main(convergence: bool = True) -> str:
     T = compute_table(sp, 0.42, cutoff_ratios=cuts)
     dt = time.perf_counter() - t0
     g = TableGrid()
+    # the §6 P(u) as printed (no variance bound): the form of the spec's §7.6 reference values
+    Tp = compute_table(sp, 0.42, cutoff_ratios=cuts, grid=TableGrid(gap=GapGrid(variance="persson")))
     H = np.array(S_POINTS)
     emt = {k: at(T, k, H) for k in ("phi_p", "phi_s", "phi_fp", "phi_fs", "area")}
     emt["phi_f"] = phi_f(T, H)
@@ -79,7 +81,8 @@ def main(convergence: bool = True) -> str:
     w(
         "(V_r1 = 0 for the smooth moving flat, V_r2 = 1), Tripp: −1.5/H. Patir–Cheng is for rigid Gaussian asperities"
     )
-    w("(no elastic flattening, no percolation), H = ū/h_rms.")
+    w("(no elastic flattening, no percolation), H = ū/h_rms. EMT: the default P(u), whose variance is bounded by")
+    w("h_rms² (`ehl_jax.factors.separation.bound_variance`); the printed §6 form is compared further down.")
     w("")
     w(
         "| ū/h | p/E* | A/A0 | φ_p EMT | φ_x PC | φ_s EMT | φ_s PC | φ_fp EMT | φ_fp PC | φ_fs EMT | φ_fs PC "
@@ -121,19 +124,22 @@ def main(convergence: bool = True) -> str:
         (0.07, 0.014, -0.063, 0.061, 1.49, 5.1),
     ]
     p_ref = {0.41: 9.5e-2, 0.07: 3.0e-1}  # 2–1 digit ū/h: use the printed p/E* as abscissa
-    w("## Against the spec §7.6 reference values (this build / reference − 1)")
+    w("## The printed §6 P(u) against the spec §7.6 reference values (this build / reference − 1)")
+    w("")
+    w("The reference values were computed with P(u) as printed (`GapGrid(variance=\"persson\")`); from contact up")
+    w("to ū ≈ 1.2 h_rms the default is identical to it.")
     w("")
     w("| ū/h | φ_p | φ_s | φ_fp | φ_fs | φ_f (1 nm) |")
     w("|---|---|---|---|---|---|")
     for row in ref:
         s0 = row[0]
         if s0 in p_ref:
-            lp = np.log(p_ref[s0] / T["xi"])
+            lp = np.log(p_ref[s0] / Tp["xi"])
         else:
-            lp = np.interp(-s0, -T["s"], T["log_pi"])
-        vals = [PchipInterpolator(T["log_pi"], T[k])(lp) for k in ("phi_p", "phi_s", "phi_fp", "phi_fs")]
+            lp = np.interp(-s0, -Tp["s"], Tp["log_pi"])
+        vals = [PchipInterpolator(Tp["log_pi"], Tp[k])(lp) for k in ("phi_p", "phi_s", "phi_fp", "phi_fs")]
         vals.append(
-            np.interp(np.log(CUT), T["log_c"], PchipInterpolator(T["log_pi"], T["phi_f"], axis=0)(lp))
+            np.interp(np.log(CUT), Tp["log_c"], PchipInterpolator(Tp["log_pi"], Tp["phi_f"], axis=0)(lp))
         )
         w(
             f"| {s0:g} | "
@@ -153,24 +159,34 @@ def main(convergence: bool = True) -> str:
     )
     w("")
     V = 1.0 + T["alpha"] ** -2
+    w("## Default against the printed form")
+    w("")
+    w("| ū/h | φ_p default | φ_p printed | φ_s default | φ_s printed | φ_s Tripp | φ_f default | φ_f printed |")
+    w("|---|---|---|---|---|---|---|---|")
+    emt_p = {k: at(Tp, k, H) for k in ("phi_p", "phi_s")}
+    fp = phi_f(Tp, H)
+    for i, s in enumerate(H):
+        w(f"| {s:g} | {emt['phi_p'][i]:.4f} | {emt_p['phi_p'][i]:.4f} | {emt['phi_s'][i]:.4f} | "
+          f"{emt_p['phi_s'][i]:.4f} | {Tr['phi_s'][i]:.4f} | {emt['phi_f'][i]:.4f} | {fp[i]:.4f} |")
+    w("")
+    r = lambda k, s_: float(at(T, k, s_) / np.asarray(getattr(pc, {"phi_p": "pressure_flow_factor",  # noqa: E731
+                                                                     "phi_s": "shear_flow_factor"}[k])(s_)))
     w("## Reading the comparison")
     w("")
+    w(f"* φ_p: EMT/PC = {r('phi_p', 3.0):.3f} at ū/h = 3, {r('phi_p', 4.0):.3f} at 4, {r('phi_p', 8.0):.3f} at 8."
+      " Below ū/h ≈ 3 EMT is larger: the gap distribution of")
+    w("  Persson theory includes elastic flattening (spec §7.6). φ_p → 0 at A/A0 = ½ (Bruggeman percolation).")
+    w(f"* φ_s: EMT/PC = {r('phi_s', 3.0):.3f} at ū/h = 3, {r('phi_s', 4.0):.3f} at 4, {r('phi_s', 8.0):.3f} at 8."
+      " PC's fit decays like e^{−H/4} for H > 5, every")
+    w("  perturbative result like 1/H (Tripp/PC is 1.23 at H = 8 as well).")
     w(
-        "* φ_p: EMT is within 5 % of PC for ū/h ≥ 4 (5.5 % at 3). Below, EMT is larger: the gap distribution of"
+        f"* Large-gap limits: the printed §6 P(u) has variance V = h²(1 + α⁻²) = {V:.3f} h² as p → 0 (its Gaussians,"
     )
-    w(
-        "  Persson theory includes elastic flattening (spec §7.6). φ_p → 0 at A/A0 = ½ (Bruggeman percolation)."
-    )
-    w("* φ_s: within 7 % of PC for 3 ≤ ū/h ≤ 4. PC's fit decays like e^{−H/4} for H > 5, every perturbative")
-    w("  result like 1/H, so the ratio grows beyond H = 5 (Tripp/PC is 1.23 at H = 8 as well).")
-    w(
-        f"* Large-gap limits: the §6 P(u) has variance V = h²(1 + α⁻²) = {V:.3f} h² as p → 0 (its Gaussians, centred on"
-    )
-    w("  u1 = d(Aū)/dA, spread by u0 = h/α over the drop of A(ζ) from 1), so the EMT factors approach")
-    w(
-        "  1 − 1.5V/ū², −1.5V/(hū), 1 − 1.5V/ū², 1.5V/ū², 1 + V/ū²: Tripp's forms with σ² → V. φ_p, φ_fp, φ_f are"
-    )
-    w(f"  within 2 % of Tripp for ū/h ≥ 6–8; φ_s and φ_fs stay a factor ≈ {V:.2f} above Tripp's.")
+    w("  centred on u1 = d(Aū)/dA, spread by u0 = h/α over the drop of A(ζ) from 1), so its factors approach")
+    w(f"  Tripp's forms with σ² → V, and φ_s stays a factor ≈ {V:.2f} above Tripp's. The default narrows the")
+    w("  Gaussians so that Var(u) ≤ h_rms²: its φ_s/Tripp is")
+    w(f"  {float(at(T, 'phi_s', 6.0) / tripp.shear_flow_factor(6.0)):.3f} at ū/h = 6 and "
+      f"{float(at(T, 'phi_s', 10.0) / tripp.shear_flow_factor(10.0)):.3f} at 10 (tests/test_factors.py).")
     w("")
     w("## Which formulas are derived [D] (spec tags)")
     w("")
@@ -178,6 +194,8 @@ def main(convergence: bool = True) -> str:
         "* [R/C] ū(p) (YP08, §5.3), A/A0 (§5.1), α, β form (§5.4); P(u) (§6) is [R] reconstructed (medium confidence),"
     )
     w("  with the Gaussian centre u1 = d(Aū)/dA chosen for mean consistency.")
+    w("* **[D]** the variance bound of the default P(u): Gaussians narrowed by σ = min(1, ((h² − V_c − V_A)/V_w)^½)")
+    w("  so that the widths and the spread of the centres share the one height variance h_rms².")
     w("* [C form; R] Bruggeman φ_p (§7.2).")
     w("* **[D]** the t-substitution form of ū(p) (exact rewrite), the closed form of β (§5.4).")
     w("* **[D]** φ_s = (U_s − ū)/h_rms with U_s = 2σ_eff∫P u/(σ_eff+u³) (§7.4), φ_fp = U_s/ū and")

@@ -5,6 +5,8 @@ Each preset is run once, writing what ``ehl-jax transient PRESET --out out/PRESE
 ``transient_stribeck.png``: μ and min gap against log|v| over the steady Stribeck curve with arrows
 for the time direction); then one combined figure per seed figure, as the seed overlays its curves:
 
+* ``fig13.png``, ``fig14.png`` (seed §4.1, the reciprocating rig of Vladescu et al.): μ and min gap against the
+  stroke angle of the second period for f = 2 and 3 Hz, and for w = 1000 and 3000 N/m;
 * ``fig7.png`` (2 ms and 50 ms ramps; time from the start of the second ramp, as the seed shifts its red curve),
   ``fig8.png`` (3 µm and 1 µm), ``fig9.png`` (both surfaces), ``fig16.png``: the five panels against time;
 * ``fig10.png``, ``fig11.png``: μ and min gap against log|v| for a = 0.02, 0.1, 0.5 m/s² over the steady
@@ -38,7 +40,7 @@ import numpy as np
 import ehl_jax as ej
 from ehl_jax import cli, io
 from ehl_jax import transient_presets as tp
-from ehl_jax.plotting import _arrows, _figure, _save, plot_transient, plot_transient_stribeck
+from ehl_jax.plotting import _arrows, _figure, _save, plot_stroke_angle, plot_transient, plot_transient_stribeck
 
 GROUPS = {
     "fig7": ["fig7-ramp-2ms", "fig7-ramp-50ms"],
@@ -50,6 +52,9 @@ GROUPS = {
     # the same runs with the labelled alternative spectrum (seed §3 shape; docs/design_decisions.md, Fig. 12)
     "fig12alt": ["fig12alt-R2.5mm-sf10", "fig12alt-R2.5cm-sf10", "fig12alt-R2.5mm-sf1", "fig12alt-R2.5cm-sf1"],
     "fig16": ["fig16-fzj"],
+    # seed §4.1, Figs. 13–14: the reciprocating rig of Vladescu et al., against the stroke angle
+    "fig13": ["vladescu-2Hz", "vladescu-3Hz"],
+    "fig14": ["vladescu-3Hz", "vladescu-3Hz-3000Nm"],
 }
 
 
@@ -120,6 +125,13 @@ def fig_accel(runner, group, names, labels):
     return path
 
 
+def fig_stroke(runner, group, names, labels):
+    rs = [(lab, runner.run(n), float(tp.get(n).kinematics.frequency)) for n, lab in zip(names, labels)]
+    path = runner.out / f"{group}.png"
+    plot_stroke_angle(rs, path, title=f"seed {group}: steel on fused silica, R = 4 cm, stroke 2.86 cm")
+    return path
+
+
 def fig12(runner, group="fig12"):
     names = GROUPS[group]
     titles = ["(a) R = 2.5 mm, $\\sigma_f$ = 10 MPa", "(b) R = 2.5 cm, $\\sigma_f$ = 10 MPa",
@@ -182,6 +194,10 @@ def main(argv=None):
             path = fig_time(runner, g, names, ["h_rms = 1 um", "h_rms = 3 um"])
         elif g == "fig16":
             path = fig_time(runner, g, names, ["fzj"])
+        elif g == "fig13":
+            path = fig_stroke(runner, g, names, ["f = 2 Hz", "f = 3 Hz"])
+        elif g == "fig14":
+            path = fig_stroke(runner, g, names, ["w = 1000 N/m", "w = 3000 N/m"])
         elif g in ("fig10", "fig11"):
             path = fig_accel(runner, g, names, [f"a = {float(tp.get(n).kinematics.acceleration):g} m/s^2"
                                                 for n in names])

@@ -212,6 +212,39 @@ def plot_transient(results: Sequence[tuple[str, object]], path, window=None, tit
     return _save(fig, path)
 
 
+def stroke_angle(result, frequency: float, periods: float = 1.0):
+    """(angle in degrees, mask) of the last ``periods`` periods of a reciprocating run, v = V sin(2π f t): the
+    stroke angle 360°·f·t mod 360 (0°: start of the forward stroke, 180°: reversal)."""
+    t = np.asarray(result.t)
+    last = t >= t[-1] - periods / frequency - 1e-12
+    return (360.0 * frequency * t) % 360.0, last
+
+
+def plot_stroke_angle(results: Sequence[tuple[str, object, float]], path, title: str | None = None):
+    """μ and minimum gap against the stroke angle of the last period, one curve per (label, result, frequency):
+    the seed's Figs. 13–14 (rig data of Vladescu et al.)."""
+    fig = _figure(figsize=(7.5, 7))
+    ax1, ax2 = fig.subplots(2, 1, sharex=True)
+    for i, (label, r, f) in enumerate(results):
+        ang, last = stroke_angle(r, f)
+        order = np.argsort(ang[last])
+        a = ang[last][order]
+        ax1.plot(a, np.asarray(r.mu)[last][order], color=f"C{i}", label=label)
+        ax2.plot(a, 1e9 * np.asarray(r.min_gap)[last][order], color=f"C{i}", label=label)
+    for ax in (ax1, ax2):
+        ax.axvline(180.0, color="k", lw=0.8, ls=":")
+        ax.grid(True, alpha=0.3)
+    ax1.set_ylabel(r"$\mu$")
+    ax2.set_ylabel("min gap (nm)")
+    ax2.set_xlabel("stroke angle (deg)")
+    ax2.set_xlim(0, 360)
+    ax1.legend(fontsize="small")
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def _arrows(ax, x, y, color, n=4):
     """Arrows along the curve (x, y) in the direction of increasing index (time), spread evenly in x."""
     ok = np.flatnonzero(np.isfinite(x) & np.isfinite(y))

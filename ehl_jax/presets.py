@@ -40,6 +40,17 @@ _IFAS_ALT_NOTE = (
     " width; every other value as printed. See docs/design_decisions.md, 'Fig. 12: the sigma_f = 1 MPa peak'."
 )
 
+#: seed §4.2, the IFAS rig: NBR o-ring segment (D = 5 mm, L = 4 cm) on a rotating steel cylinder (R = 20 cm)
+_IFAS_RIG = dict(
+    _SEED3, radius=1.0 / (1.0 / 2.5e-3 + 1.0 / 0.2), load=31.0 / 0.04, h_rms=2e-6, tau_contact=11.5e6,
+)
+_IFAS_RIG_NOTE = (
+    " Seed §4.2, IFAS rig: NBR o-ring segment D = 5 mm, L = 4 cm on a steel cylinder R = 20 cm (effective radius"
+    " 1/(1/2.5 mm + 1/20 cm) = 2.47 mm), sandblasted steel h_rms = 2 um, eta = 0.1 Pa s, sigma_f = 11.5 MPa (Fig. 18"
+    " caption). ASSUMED (not in the seed's text): E = 3 MPa, nu = 0.5 for the NBR (as the seed's IFAS simulations,"
+    " Figs. 10-12) and the seed §3 spectral shape (H = 0.8, q0 = 1e4, qr = 3e5, q1 = 3e9 1/m) scaled to 2 um."
+)
+
 PRESETS: dict[str, Preset] = {
     "default": Preset(
         "Seed §3 cylinder: R = 4 mm, E = 3 MPa, nu = 0.5, w = 100 N/m, eta = 0.1 Pa s, tau1 = 1 MPa, h_rms = 1 um,"
@@ -106,6 +117,33 @@ PRESETS: dict[str, Preset] = {
             tau_contact=10e6, h_rms=18e-9, hurst=0.8, q0=1e5, qr=1e5, q1=1e9,
         ),
         title="steel on fused silica, seed §4.1 (stiff)",
+    ),
+    "ifas-rig-31N": Preset(
+        "F_N = 31 N (w = 775 N/m), roughness on the moving steel cylinder (the experiment; the seed's solid"
+        " curves)." + _IFAS_RIG_NOTE, dict(_IFAS_RIG, placement="moving"),
+        title="IFAS rig §4.2, 31 N, rough moving surface",
+    ),
+    "ifas-rig-31N-fixed": Preset(
+        "F_N = 31 N (w = 775 N/m), roughness on the fixed o-ring (the seed's dashed curves, its §2 theory)."
+        + _IFAS_RIG_NOTE, dict(_IFAS_RIG), title="IFAS rig §4.2, 31 N, rough fixed surface",
+    ),
+    "ifas-rig-62N": Preset(
+        "F_N = 62 N (w = 1550 N/m), roughness on the moving steel cylinder." + _IFAS_RIG_NOTE,
+        dict(_IFAS_RIG, load=62.0 / 0.04, placement="moving"), title="IFAS rig §4.2, 62 N, rough moving surface",
+    ),
+    "ifas-rig-62N-fixed": Preset(
+        "F_N = 62 N (w = 1550 N/m), roughness on the fixed o-ring." + _IFAS_RIG_NOTE,
+        dict(_IFAS_RIG, load=62.0 / 0.04), title="IFAS rig §4.2, 62 N, rough fixed surface",
+    ),
+    "steel-silica-3000": Preset(
+        "Seed §4.1 reciprocating rig (Vladescu et al.) at w = 3000 N/m (seed Fig. 14, green); otherwise as"
+        " steel-silica (E* = 56.6 GPa from E = 210/73 GPa, nu = 0.29/0.17; eta = 0.062 Pa s; h_rms = 18 nm; spectrum"
+        " shape and tau1 = 10 MPa assumed).",
+        dict(
+            _SEED3, radius=4e-2, load=3000.0, youngs_modulus=56.6e9, poisson_ratio=0.0, viscosity=0.062,
+            tau_contact=10e6, h_rms=18e-9, hurst=0.8, q0=1e5, qr=1e5, q1=1e9,
+        ),
+        title="steel on fused silica at 3000 N/m, seed §4.1",
     ),
 }
 

@@ -6,6 +6,7 @@ Where the seed leaves a value open, the description says what was assumed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .errors import ParameterError
@@ -25,6 +26,9 @@ class TransientPreset:
     #: the curve under an accelerate–decelerate plot: "steady" (the Stribeck curve of ``ehl_jax.stribeck``; the
     #: CLI falls back to a quasi-steady run if it fails) or "quasi-steady" (a run at 1e-4 m/s² per m/s of v_max)
     overlay: str = "steady"
+    #: a reciprocating run, plotted as the seed plots its rig data: μ and min gap against the stroke angle
+    #: 360°·f·t of the last period (Sinus kinematics)
+    stroke_angle: bool = False
 
     def load_case(self):
         from .case import Case
@@ -118,6 +122,27 @@ PRESETS: dict[str, TransientPreset] = {
     "fig12alt-R2.5cm-sf1": TransientPreset(
         "Seed Fig. 12d with the ALTERNATIVE spectrum of preset ifas-alt-R2.5cm-sf1: R = 2.5 cm, sigma_f = 1 MPa,"
         " a = 0.1 m/s^2." + _ALT_NOTE, "ifas-alt-R2.5cm-sf1", AccelDecel(0.1, 1.0), 20.0),
+    "vladescu-2Hz": TransientPreset(
+        "Seed Figs. 13 (red), §4.1: Vladescu et al.'s reciprocating rig, steel cylinder R = 4 cm on fused silica,"
+        " w = 1000 N/m, stroke d = 2.86 cm at f = 2 Hz: x = (d/2) sin(2 pi f t), v = pi f d sin(2 pi f t)"
+        " (V = 0.180 m/s; stroke angle 360 f t, reversal at 180 deg; spec §10.3); two periods from the"
+        " rough-Hertz state, the second one plotted against the stroke angle. The seed compares with the"
+        " experiment only qualitatively (the rig's 2 mm ring is not a Hertzian cylinder).", "steel-silica",
+        Sinus(amplitude=math.pi * 2.0 * 0.0286, frequency=2.0), 1.0, stroke_angle=True),
+    "vladescu-3Hz": TransientPreset(
+        "Seed Figs. 13 (green) and 14 (red), §4.1: as vladescu-2Hz at f = 3 Hz (V = 0.270 m/s), w = 1000 N/m;"
+        " two periods.", "steel-silica", Sinus(amplitude=math.pi * 3.0 * 0.0286, frequency=3.0), 2.0 / 3.0,
+        stroke_angle=True),
+    "vladescu-3Hz-3000Nm": TransientPreset(
+        "Seed Fig. 14 (green), §4.1: as vladescu-3Hz at w = 3000 N/m (preset steel-silica-3000); two periods.",
+        "steel-silica-3000", Sinus(amplitude=math.pi * 3.0 * 0.0286, frequency=3.0), 2.0 / 3.0, stroke_angle=True),
+    **{f"ifas-rig-{n}-v{v:g}{tag}": TransientPreset(
+        f"Seed Fig. 18, §4.2: IFAS rig, F_N = {n}, accelerate 0 -> {v:g} m/s -> 0 at a = 0.1 m/s^2 (ASSUMED: the"
+        " seed gives neither the three maximum speeds nor the acceleration), roughness on the "
+        + ("fixed o-ring (the seed's dashed curves)." if tag else "moving steel cylinder (the seed's solid curves).")
+        + " From the rough-Hertz state; mu and v against time.", f"ifas-rig-{n}{tag}", AccelDecel(0.1, v),
+        2.0 * v / 0.1)
+        for n, speeds in (("31N", (0.05, 0.1, 0.2)), ("62N", (0.1,))) for v in speeds for tag in ("", "-fixed")},
     "fig16-fzj": TransientPreset(
         "Seed Fig. 16 ('fzj'): R = 1 mm, E* = 3.95 MPa, w = 117 N/m, sigma_f = 1 MPa, H = 1; alternating sinus with"
         " stroke d = 0.1 m in T = 0.1 s read as half a sine period: f = 5 Hz, V = pi d/(2T) = 1.571 m/s (spec §10.3,"

@@ -1,6 +1,8 @@
 """Gap distribution P(u) (spec §6), mean-field flow/friction factors (§7.2, §7.4, §8) and the table (compute_table).
 
-Reference values: spec §7.6 (and §8.1, §11). Tolerances (each stated where used) are the rounding of the printed
+Reference values: spec §7.6 (and §8.1, §11), computed with the §6 P(u) as printed: they are checked on the table
+built with ``GapGrid(variance="persson")``. The default (variance-bounded) P(u) is checked against Tripp's
+large-gap results, an exact-Gaussian effective medium, and the printed form in the contact regime. Tolerances (each stated where used) are the rounding of the printed
 value plus the quadrature error of *our* evaluation, which the convergence test below bounds by ~0.5 % for the
 flow factors (§0 of the spec: "a few per cent for the flow factors").
 """
@@ -16,7 +18,7 @@ from ehl_jax.contact import PerssonContact, SeparationGrid
 from ehl_jax.factors import emt_factors, gap_distribution
 from ehl_jax.factors.separation import GapGrid, gap_distribution_hat
 from ehl_jax.roughness import SelfAffine
-from ehl_jax.tabulate.compute import DEFAULT_CUTOFF_RATIOS, PI_PERCOLATION, compute_table
+from ehl_jax.tabulate.compute import DEFAULT_CUTOFF_RATIOS, PI_PERCOLATION, TableGrid, compute_table
 
 H1 = 1e-6
 CUTS = np.unique(np.concatenate([DEFAULT_CUTOFF_RATIOS, [3e-4, 3.333333e-4, 1e-3]]))
@@ -26,12 +28,21 @@ def seed_spectrum(h=H1):
     return SelfAffine(h, 0.8, 1e4, 3e5, 3e9)
 
 
+PRINTED = GapGrid(variance="persson")
+
+
 @pytest.fixture(scope="module")
 def table():
     t0 = time.perf_counter()
     T = compute_table(seed_spectrum(), 0.42, cutoff_ratios=CUTS)
     T["_seconds"] = time.perf_counter() - t0
     return T
+
+
+@pytest.fixture(scope="module")
+def table_printed():
+    """The table of the §6 P(u) as printed (the form of the spec's reference numbers)."""
+    return compute_table(seed_spectrum(), 0.42, cutoff_ratios=CUTS, grid=TableGrid(gap=PRINTED))
 
 
 def at(T, key, s=None, log_pi=None):
@@ -97,8 +108,8 @@ def _half_unit(v, digits):
 
 
 @pytest.mark.parametrize("row", REF_76, ids=[f"s={r[0]}" for r in REF_76])
-def test_section_76(table, row):
-    T = table
+def test_section_76(table_printed, row):
+    T = table_printed
     s_ref, p_ref, A_ref, *phis = row
     # abscissa: rows 1–7 give ū/h to 3 digits → evaluate at s; rows 8–9 give s to 2/1 digits but p/E* to 2
     # digits (a better-determined abscissa, Δs ≈ 0.003) → evaluate at p/E*
@@ -141,7 +152,7 @@ def test_row1_reference_discretisation():
     t_lo = math.sqrt(pc.psd.moment_from_min(3, lam1) / pc.psd.cum_b(3)[-1])
     assert t_lo == pytest.approx(5.0e-7, rel=0.01)
     coarse = PerssonContact(sp, 0.42, SeparationGrid(t_lo_ratio=t_lo))
-    d = gap_distribution_hat(coarse, np.array([1.0e-7, 9.8e-6]) / H1)
+    d = gap_distribution_hat(coarse, np.array([1.0e-7, 9.8e-6]) / H1, PRINTED)
     f = emt_factors(d, cutoffs=[1e-3])
     r1, r2 = REF_76[0], REF_76[1]
     for k, col in enumerate(COLS):
@@ -150,10 +161,13 @@ def test_row1_reference_discretisation():
     assert f["phi_f"][0, 0] == pytest.approx(r1[7], rel=0.01)
 
 
-def test_phi_f_cutoff_sensitivity_81(table):
-    # §8.1: at ū/h = 0.4, φ_f = 12.9 (u_c = 1 nm) and 25 (u_c = 0.3 nm), h = 1 µm (2–3 digits; 2 % + rounding)
-    assert float(phi_f_at(table, 1e-3, s=0.4)) == pytest.approx(12.9, rel=0.025)
-    assert float(phi_f_at(table, 3e-4, s=0.4)) == pytest.approx(25.0, rel=0.04)
+def test_phi_f_cutoff_sensitivity_81(table_printed, table):
+    # §8.1: at ū/h = 0.4, φ_f = 12.9 (u_c = 1 nm) and 25 (u_c = 0.3 nm), h = 1 µm (2–3 digits; 2 % + rounding);
+    # there the default table is the printed one (test_contact_regime_is_the_printed_form)
+    for T in (table_printed, table):
+        assert float(phi_f_at(T, 1e-3, s=0.4)) == pytest.approx(12.9, rel=0.025)
+        assert float(phi_f_at(T, 3e-4, s=0.4)) == pytest.approx(25.0, rel=0.04)
+    table = table_printed
     # §8.1: a fixed u_c = 1 nm breaks the ū/h scaling: at ū/h = 2.78, φ_f = 2.66 (h = 1 µm; the §7.6 table
     # prints 2.62 for the same point) against 3.57 (h = 3 µm, i.e. u_c/h_rms = 1/3000)
     assert float(phi_f_at(table, 1e-3, s=2.78)) == pytest.approx(2.64, rel=0.015)
@@ -166,55 +180,96 @@ def test_phi_f_decreases_with_cutoff(table):
 
 
 # ---------------------------------------------------------------- limits
-def test_large_gap_limits(table):
-    """ū ≫ h_rms: φ_p → 1, φ_s → 0, φ_fp → 1, φ_fs → 0, φ_f → 1, with the second-order coefficients of a gap
-    distribution of variance V: 1 − φ_p ≈ 1.5V/ū², φ_s ≈ −1.5V/(h_rms ū), 1 − φ_fp ≈ 1.5V/ū², φ_fs ≈ 1.5V/ū²,
-    φ_f − 1 ≈ V/ū².
-
-    The §6 P(u) has V = h_rms²(1 + α⁻²) as p → 0, not h_rms²: its Gaussians sit at u1 = d(Aū)/dA, which spread by
-    u0 = h_rms/α over the drop of A(ζ) from 1 (they are exponentially distributed in ln A). Tripp's −1.5 h/ū
-    (spec §7.1) is therefore reached only with σ² → V. Checked at the largest tabulated ū (s = 15.7), where the
-    next-order terms are O(1/s) ≈ 6 %.
-    """
-    T = table
+def _second_order(T, V, rel):
+    """At the largest tabulated ū (s ≈ 15.7): the second-order coefficients of a gap distribution of variance V
+    (h_rms² units): 1 − φ_p ≈ 1.5V/ū², φ_s ≈ −1.5V/(h_rms ū), 1 − φ_fp ≈ 1.5V/ū², φ_fs ≈ 1.5V/ū², φ_f − 1 ≈ V/ū²."""
     s = T["s"][0]
     assert s > 15
-    V = 1.0 + T["alpha"] ** -2  # in h_rms²
-    assert 1 - T["phi_p"][0] == pytest.approx(1.5 * V / s**2, rel=0.06)
-    assert -T["phi_s"][0] * s == pytest.approx(1.5 * V, rel=0.06)
-    assert 1 - T["phi_fp"][0] == pytest.approx(1.5 * V / s**2, rel=0.06)
-    assert T["phi_fs"][0] == pytest.approx(1.5 * V / s**2, rel=0.06)
-    assert phi_f_at(T, 1e-3, log_pi=T["log_pi"][0]) - 1 == pytest.approx(V / s**2, rel=0.06)
-    # and the limits themselves
+    assert 1 - T["phi_p"][0] == pytest.approx(1.5 * V / s**2, rel=rel)
+    assert -T["phi_s"][0] * s == pytest.approx(1.5 * V, rel=rel)
+    assert 1 - T["phi_fp"][0] == pytest.approx(1.5 * V / s**2, rel=rel)
+    assert T["phi_fs"][0] == pytest.approx(1.5 * V / s**2, rel=rel)
+    assert phi_f_at(T, 1e-3, log_pi=T["log_pi"][0]) - 1 == pytest.approx(V / s**2, rel=rel)
     assert T["phi_p"][0] > 0.99 and T["phi_fp"][0] > 0.99 and T["phi_fs"][0] < 0.01
-    assert -0.13 < T["phi_s"][0] < 0
-    # the variance itself: P(u) at p/E* = 1e-12 (without the open top cell, which holds < 1e-9 of the mass)
-    d = gap_distribution(seed_spectrum(), np.array([1e-12]))
+
+
+def _variance(grid):
+    """Var(u)/h_rms² of P(u) at p/E* = 1e-12 (without the open top cell, which holds < 1e-9 of the mass)."""
+    d = gap_distribution(seed_spectrum(), np.array([1e-12]), gap_grid=grid)
     m, u = d.mass[0, :-1], d.u_rep[0, :-1]
-    var = (m @ u**2 - (m @ u) ** 2) / H1**2
-    assert var == pytest.approx(V, rel=0.01)
+    assert (m @ u) / H1 == pytest.approx(d.u_bar[0] / H1, rel=1e-9)  # the mean is ū in either form
+    return (m @ u**2 - (m @ u) ** 2) / H1**2
+
+
+def test_large_gap_limits(table):
+    """ū ≫ h_rms: P(u) has the variance of the height distribution, h_rms² (to 0.1 %), and the factors the
+    second-order coefficients of that variance (within 4 %: the next order is O(1/s²), 0.4 % at s = 15.7, plus the
+    near-contact tail of P(u))."""
+    assert _variance(None) == pytest.approx(1.0, rel=1e-3)
+    _second_order(table, 1.0, rel=0.04)
+
+
+def test_large_gap_limits_of_the_printed_form(table_printed):
+    """The §6 P(u) as printed has V = h_rms²(1 + α⁻²) as p → 0: its Gaussians sit at u1 = d(Aū)/dA, which spread
+    by u0 = h_rms/α over the drop of A(ζ) from 1 (they are exponentially distributed in ln A). The reason for the
+    default's variance bound (:func:`ehl_jax.factors.separation.bound_variance`)."""
+    V = 1.0 + table_printed["alpha"] ** -2
+    assert _variance(PRINTED) == pytest.approx(V, rel=0.01)
+    _second_order(table_printed, V, rel=0.06)
 
 
 def test_tripp_large_gap(table):
-    """Tripp at ū/h ≥ 6: φ_p, φ_fp and φ_f within 2 %. φ_s and φ_fs (first-order in V/h²) differ by the factor
-    V/h_rms² = 1 + α⁻² ≈ 1.28 of test_large_gap_limits; asserted here so the difference stays documented."""
+    """Tripp (spec §7.1, isotropic) at ū/h ≥ 6: φ_p, φ_fp and φ_f(u_c = 1e-3 h) within 1.5 %, φ_s within 3 %
+    (2.9 % at s = 6, 1 % at 8: the O(h³/ū³) term of the series), φ_fs within 8 % (its near-contact part decays
+    slowly)."""
     from ehl_jax.factors import tripp
 
     T = table
-    for s in (6.0, 8.0, 10.0, 14.0):
-        assert float(at(T, "phi_p", s=s)) == pytest.approx(float(tripp.pressure_flow_factor(s)), rel=0.02)
-        assert float(at(T, "phi_fp", s=s)) == pytest.approx(float(tripp.friction_factor_fp(s)), rel=0.02)
-    # φ_f(u_c = 1e-3 h) also contains ū∫P_nc/u from the near-contact gaps, which Tripp's form ignores:
-    # +2.3 % at s = 6, < 2 % from s = 8 on
-    for s in (8.0, 10.0, 14.0):
-        assert float(phi_f_at(T, 1e-3, s=s)) == pytest.approx(float(tripp.friction_factor_f(s)), rel=0.02)
-    assert float(phi_f_at(T, 1e-3, s=6.0)) == pytest.approx(float(tripp.friction_factor_f(6.0)), rel=0.03)
-    V = 1.0 + T["alpha"] ** -2
-    for s in (10.0, 14.0):
-        ratio_s = float(at(T, "phi_s", s=s)) / float(tripp.shear_flow_factor(s))
-        ratio_fs = float(at(T, "phi_fs", s=s)) / float(tripp.friction_factor_fs(s))
-        assert ratio_s == pytest.approx(V, rel=0.06)
-        assert ratio_fs == pytest.approx(V, rel=0.08)
+    for s in (6.0, 7.0, 8.0, 10.0, 14.0):
+        assert float(at(T, "phi_p", s=s)) == pytest.approx(float(tripp.pressure_flow_factor(s)), rel=0.015)
+        assert float(at(T, "phi_fp", s=s)) == pytest.approx(float(tripp.friction_factor_fp(s)), rel=0.015)
+        assert float(phi_f_at(T, 1e-3, s=s)) == pytest.approx(float(tripp.friction_factor_f(s)), rel=0.015)
+        assert float(at(T, "phi_s", s=s)) == pytest.approx(float(tripp.shear_flow_factor(s)), rel=0.03)
+        assert float(at(T, "phi_fs", s=s)) == pytest.approx(float(tripp.friction_factor_fs(s)), rel=0.08)
+
+
+def _gaussian_emt(s):
+    """φ_p, φ_s of the Bruggeman medium (spec §7.2, §7.4) of an exact Gaussian gap distribution N(s, 1)
+    (h_rms units, truncated at u = 0), by adaptive quadrature: independent of the tables and of P(u)."""
+    from scipy import integrate, optimize
+
+    pdf = lambda u: math.exp(-0.5 * (u - s) ** 2) / math.sqrt(2 * math.pi)  # noqa: E731
+    lo, hi = max(0.0, s - 12.0), s + 12.0
+
+    def g(sig):
+        return integrate.quad(lambda u: pdf(u) * (sig - u**3) / (sig + u**3), lo, hi, epsabs=1e-13)[0]
+
+    sig = optimize.brentq(g, 1e-6 * s**3, 2 * s**3, xtol=1e-14)
+    U_s = 2 * sig * integrate.quad(lambda u: pdf(u) * u / (sig + u**3), lo, hi, epsabs=1e-13)[0]
+    return sig / s**3, U_s - s
+
+
+def test_large_gap_factors_are_those_of_a_gaussian_medium(table):
+    """From ū/h = 4 on, the default P(u) is, for the flow factors, a Gaussian of variance h_rms²: φ_p within 1 %
+    (0.9 % at s = 4, 0.05 % at 10), φ_s within 1.5 % of the same effective medium on an exact Gaussian (the
+    printed form: 25–29 % in φ_s)."""
+    for s in (4.0, 6.0, 10.0):
+        gp, gs = _gaussian_emt(s)
+        assert float(at(table, "phi_p", s=s)) == pytest.approx(gp, rel=1e-2)
+        assert float(at(table, "phi_s", s=s)) == pytest.approx(gs, rel=0.015)
+
+
+def test_contact_regime_is_the_printed_form(table, table_printed):
+    """The variance bound is inactive from contact up to ū ≈ 1.2 h_rms (H = 0.8): there the default table is the
+    printed one; above, its columns stay continuous (no step between neighbouring rows larger than the printed
+    form's own)."""
+    sel = table["s"] <= 1.15
+    assert np.count_nonzero(sel) > 50
+    for k in ("phi_p", "phi_s", "phi_fp", "phi_fs", "phi_f"):
+        np.testing.assert_allclose(table[k][sel], table_printed[k][sel], rtol=1e-9, atol=1e-14, err_msg=k)
+        step = np.max(np.abs(np.diff(table[k], axis=0)))
+        step_printed = np.max(np.abs(np.diff(table_printed[k], axis=0)))
+        assert step <= 1.05 * step_printed, k
 
 
 def test_percolation(table):

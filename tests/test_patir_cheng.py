@@ -9,7 +9,8 @@ from scipy.interpolate import PchipInterpolator
 from ehl_jax.factors import patir_cheng as pc
 from ehl_jax.factors import tripp
 from ehl_jax.roughness import SelfAffine
-from ehl_jax.tabulate.compute import compute_table
+from ehl_jax.factors.separation import GapGrid
+from ehl_jax.tabulate.compute import TableGrid, compute_table
 
 GAMMAS = (1 / 9, 1 / 6, 1 / 3, 1.0, 3.0, 6.0, 9.0)
 
@@ -87,6 +88,12 @@ def test_patir_cheng_approaches_tripp_for_phi_p():
 # ---------------------------------------------------------------- EMT against Patir–Cheng (spec §7.5 cross-check)
 @pytest.fixture(scope="module")
 def table():
+    """The EMT table of the §6 P(u) as printed: the form of the spec's §7.6/§8.2 numbers quoted below."""
+    return compute_table(SelfAffine(1e-6, 0.8, 1e4, 3e5, 3e9), 0.42, grid=TableGrid(gap=GapGrid(variance="persson")))
+
+
+@pytest.fixture(scope="module")
+def table_default():
     return compute_table(SelfAffine(1e-6, 0.8, 1e4, 3e5, 3e9), 0.42)
 
 
@@ -130,3 +137,17 @@ def test_emt_vs_patir_cheng_friction(table):
     assert float(_at(table, "phi_fs", 4.02)) == pytest.approx(0.126, rel=0.01)
     assert float(_at(table, "phi_fp", 4.0)) == pytest.approx(float(pc.friction_factor_fp(4.0)), rel=0.01)
     assert float(_at(table, "phi_fs", 4.0)) == pytest.approx(float(pc.friction_factor_fs(4.0)), rel=0.1)
+
+
+def test_default_emt_vs_patir_cheng_and_tripp(table_default):
+    """The default (variance-bounded) P(u): φ_p within 4 % of PC for 4 ≤ ū/h ≤ 10 (larger at ū/h ≤ 3: elastic
+    flattening); |φ_s| follows Tripp's 1.5 h/ū from ū/h = 6 (within 3 %), which lies below PC's fit at ū/h ≤ 6
+    (EMT: 17 % at ū/h = 4) and above it beyond ū/h ≈ 6.5 (PC decays like e^{−H/4})."""
+    T = table_default
+    H = np.array([4.0, 5.0, 6.0, 8.0, 10.0])
+    np.testing.assert_allclose(_at(T, "phi_p", H), np.asarray(pc.pressure_flow_factor(H)), rtol=0.04)
+    H = np.array([6.0, 8.0, 10.0])
+    np.testing.assert_allclose(-_at(T, "phi_s", H), np.asarray(tripp.shear_flow_factor_magnitude(H)), rtol=0.03)
+    r4 = float(-_at(T, "phi_s", 4.0) / pc.shear_flow_factor_magnitude(4.0))
+    r8 = float(-_at(T, "phi_s", 8.0) / pc.shear_flow_factor_magnitude(8.0))
+    assert 0.78 < r4 < 0.88 and 1.15 < r8 < 1.3

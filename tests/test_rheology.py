@@ -214,3 +214,16 @@ def test_shear_thinning_flattens_the_phi_f_peak():
     assert mid < 0.6 * newt
     assert low < 1.15
     assert mu_m[-1] == pytest.approx(mu_n[-1], rel=0.05)  # 10 m/s full film: the bulk is Newtonian at 1/λ = 1e6
+
+
+@pytest.mark.slow
+def test_fit_recovers_the_eyring_stress():
+    """ej.fit with params=("eyring_stress",): synthetic Stribeck data of τ0 = 20 kPa (8 speeds, 1e-3 … 0.3 m/s),
+    start at 40 kPa: recovered to 1e-6; and an Eyring transient (sinus) finishes with finite friction."""
+    c = DEFAULT.replace(rheology="eyring", eyring_stress=2e4)
+    speeds = np.geomspace(1e-3, 0.3, 8)
+    data = ej.StribeckData(speed=speeds, mu=np.asarray(ej.stribeck(c, speeds).mu))
+    res = ej.fit(c.replace(eyring_stress=4e4), data, params=("eyring_stress",), progress=False, grid_check=False)
+    assert res.values["eyring_stress"] == pytest.approx(2e4, rel=1e-6)
+    r = ej.transient(c, ej.Sinus(0.05, 1.0), 1.0)
+    assert np.all(np.isfinite(np.asarray(r.mu))) and float(np.max(r.mu)) > 0.05

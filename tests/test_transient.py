@@ -520,7 +520,7 @@ def test_gradient_of_mean_friction_matches_finite_differences():
 def test_cli_transient_writes_csv_fields_case_and_figure(tmp_path, capsys):
     out = tmp_path / "run"
     code = cli.main(["-q", "transient", "default", "--out", str(out), "--kinematics",
-                     "sinus:amplitude=0.2,frequency=5", "--t-end", "0.02", "--cells", "80"])
+                     "sinus:amplitude=0.2,frequency=50", "--t-end", "0.02", "--cells", "80"])
     assert code == 0, capsys.readouterr().err
     header = (out / "transient.csv").read_text().splitlines()[0]
     assert header == "time_s,speed_m_s,mu,mu_contact,mu_fluid,solid_load_ratio,contact_area_ratio,min_gap_m"
@@ -529,6 +529,8 @@ def test_cli_transient_writes_csv_fields_case_and_figure(tmp_path, capsys):
     with np.load(out / "fields.npz") as f:
         assert f["gap"].shape == (f["snapshot_t"].size, 80) and f["x"].shape == (80,)
     assert (out / "transient.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # one full period of a sinus: also the stroke-angle figure (the seed's rig plots)
+    assert (out / "transient_angle.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (out / "case.json").is_file()
 
 

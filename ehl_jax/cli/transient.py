@@ -151,7 +151,9 @@ def _steady_overlay(case, kin, numerics, say: Progress, mode: str = "steady"):
 def write_transient_outputs(out: Path, case, result, say: Progress, window=None, steady=None,
                             prefix: str = "transient") -> list[str]:
     """Write ``<prefix>.csv``, ``fields.npz`` (``fields_<prefix>.npz`` unless the prefix is 'transient'),
-    ``<prefix>.png`` and, with ``steady``, ``<prefix>_stribeck.png``; returns the file names written."""
+    ``<prefix>.png``, with ``steady`` ``<prefix>_stribeck.png``, and for a sinus run of at least one period
+    ``<prefix>_angle.png`` (μ and min gap against the stroke angle of the last period); returns the file names
+    written."""
     from ..plotting import plot_transient, plot_transient_stribeck
 
     csv, png = f"{prefix}.csv", f"{prefix}.png"
@@ -169,6 +171,16 @@ def write_transient_outputs(out: Path, case, result, say: Progress, window=None,
     if steady is not None:
         plot_transient_stribeck([(case.name, result)], out / f"{prefix}_stribeck.png", steady=steady, title=title)
         files.append(f"{prefix}_stribeck.png")
+    from ..kinematics import Sinus
+
+    kin = result.kinematics
+    if isinstance(kin, Sinus) and float(kin.phase) == 0.0 and \
+            float(np.asarray(result.t)[-1]) * float(kin.frequency) >= 1.0 - 1e-9:
+        from ..plotting import plot_stroke_angle  # reciprocating: the last period against the stroke angle
+
+        plot_stroke_angle([(case.name, result, float(kin.frequency))], out / f"{prefix}_angle.png",
+                          title=title + ", last period")
+        files.append(f"{prefix}_angle.png")
     say(f"wrote {', '.join(str(out / f) for f in files)}")
     return files
 

@@ -4,7 +4,11 @@ P(u) = [A(ζ1)/A0] δ(u) + ∫_1^{ζ1} dζ [−A′(ζ)/A0] (2πh²(ζ))^{−1/2
 
 * A(ζ)/A0 = erf(w(ζq0) p/E*)  (spec §5.1), h²(ζ) = 2π∫_{ζq0}^{q1} qC dq (unresolved roughness);
 * ū(ζ): the §5.3 separation of the spectrum restricted to q ≥ ζq0 at the pressure p(ζ) = p A0/A(ζ);
-* u1(ζ) = d(Aū)/dA (Gaussian centre; gives ⟨u⟩_P = ū by construction when the mirror term is negligible).
+* u1(ζ) = d(Aū)/dA (Gaussian centre; gives ⟨u⟩_P = ū by construction when the mirror term is negligible);
+* by default the Gaussians are narrowed where the variance would exceed h_rms² (:func:`bound_variance`, [D]):
+  far from contact P(u) then has the variance of the height distribution, and the flow and friction factors meet
+  Tripp's second-order results (the §6 form as printed has variance h_rms²(1 + α⁻²) there).
+  ``GapGrid(variance="persson")`` keeps spec §6 as printed.
 
 Discretisation [D]: the magnification levels are the nodes ζ_j of :func:`ehl_jax.contact.persson.level_nodes`
 (n_t per decade of t = (∫q³C)^½ near q0, where the area of low pressures drops, and n_q per decade of q). Between
@@ -41,6 +45,9 @@ class GapGrid:
     du: float = 0.05
     n_sigma: float = 9.0
     u_far: float = 12.0
+    #: "bounded" (default): the Gaussians are narrowed where the variance of P(u) would exceed h_rms² (see
+    #: :func:`bound_variance`); "persson": spec §6 as printed
+    variance: str = "bounded"
 
     def edges(self, u_max: float) -> np.ndarray:
         r = 10.0 ** (1.0 / self.n_log)
@@ -172,6 +179,35 @@ def _levels(contact: PerssonContact, geom: LevelGeometry, c_hat: float, tiny: fl
     }
 
 
+def bound_variance(lv: dict, u_far: float) -> dict:
+    """Narrow the Gaussians of one pressure by the factor σ ∈ (0, 1] that keeps Var(u) ≤ h_rms² (hat units: ≤ 1)
+    [D].
+
+    Why: far from contact the separation distribution is the surface-height distribution, variance h_rms². The
+    mixture of spec §6 there has widths Σw h_j² ≈ h_rms² (near ζ = 1 nothing is resolved yet) *plus* the spread of
+    the centres u1 = d(Aū)/dA, ≈ u0² = (h_rms/α)² (ū(ζ) ≈ ū + u0 ln A(ζ) with A uniform in [0, 1]): its variance
+    tends to h_rms²(1 + α⁻²), and the large-gap flow factors miss Tripp's second-order results (φ_s ≈ −1.925 h/ū
+    instead of −1.5 h/ū for α = 1.88). The unresolved roughness (the widths) and the spread of the centres share
+    the one height variance: with V_c = Σw (u1_j − c)² over the Gaussians within ū + u_far (c = ū/(1 − A/A0) the
+    non-contact mean; the far ones carry < 1e-4 of the mass and would dominate a raw variance), V_A = ū²A/(1 − A)
+    from the contact δ and V_w = Σw h_j², σ² = min(1, (1 − V_c − V_A)/V_w). The centres — hence ⟨u⟩ = ū, the
+    contact area and the near-contact tail of P(u) that φ_f depends on — are unchanged. σ ≈ (1 − α⁻²)^½ ≈ 0.85
+    for ū ≳ 2 h_rms (H = 0.8), σ = 1 (spec §6 unchanged) from contact up to ū ≈ 1.2 h_rms, continuous between."""
+    w, u1, h = lv["dA"], lv["u1"], lv["h"]
+    W = float(np.sum(w))
+    if W <= 0.0:
+        return lv
+    c = float(np.sum(w * u1)) / W
+    near = u1 <= lv["u_bar"] + u_far
+    A = lv["area"]
+    V_w = float(np.sum(w * h * h))
+    V_c = float(np.sum((w * (u1 - c) ** 2)[near]))
+    V_A = lv["u_bar"] ** 2 * A / (1.0 - A) if A < 1.0 else 0.0
+    s2 = (1.0 - V_c - V_A) / V_w if V_w > 0.0 else 1.0
+    sigma = math.sqrt(min(max(s2, 1e-4), 1.0))
+    return dict(lv, h=h * sigma, width_factor=sigma)
+
+
 def _cell_masses(edges, w, mu, h):
     """Σ_j w_j × (mass of N(mu_j, h_j) + N(−mu_j, h_j)) in every cell [e_k, e_{k+1}], and the mass and mean of the
     open top cell [e_last, ∞).  Returns (cells (N,), top_mass, top_mean)."""
@@ -207,7 +243,11 @@ def gap_distribution_hat(
     gap_grid = gap_grid or GapGrid()
     geom = geom or LevelGeometry(contact)
     p_hat = np.atleast_1d(np.asarray(p_hat, dtype=float))
+    if gap_grid.variance not in ("bounded", "persson"):
+        raise ValueError(f"GapGrid.variance = {gap_grid.variance!r}: 'bounded' or 'persson'")
     levs = [_levels(contact, geom, float(ph) / SQRT_PI) for ph in p_hat]
+    if gap_grid.variance == "bounded":
+        levs = [bound_variance(lv, gap_grid.u_far) for lv in levs]
 
     def reach(lv, ub):
         # u1 = d(Aū)/dA grows without bound where A′ → 0 (ζ → 1 at low p, ζ just above the A ≈ 1 levels at high

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 #: bump when the table physics or layout changes, so old caches are not used
-TABLE_VERSION = "2"
+TABLE_VERSION = "3"
 
 
 def cache_dir() -> Path:

@@ -190,7 +190,7 @@ class Tables(eqx.Module):
             end = self.ends_lo[name]
             big = {
                 "phi_p": 1.0 - (1.0 - end) * r**2,  # Tripp-like: 1 − O(h/ū)²
-                "phi_s": end * r,  # ∝ h/ū (−1.925 h/ū for the §6 P(u); Tripp: −1.5)
+                "phi_s": end * r,  # ∝ h/ū (Tripp's −1.5 h/ū with the variance-bounded P(u))
                 "phi_fp": 1.0 - (1.0 - end) * r**2,  # 1 − 1.5(h/ū)²
             }[name]
         return jnp.where(lp < lo, big, inner)
