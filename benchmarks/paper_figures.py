@@ -7,6 +7,8 @@ for the time direction); then one combined figure per seed figure, as the seed o
 
 * ``fig13.png``, ``fig14.png`` (seed §4.1, the reciprocating rig of Vladescu et al.): μ and min gap against the
   stroke angle of the second period for f = 2 and 3 Hz, and for w = 1000 and 3000 N/m;
+* ``fig18a.png``, ``fig18b.png`` (seed §4.2, the IFAS rig): μ and v against time for three maximum speeds and
+  two loads, roughness on the moving steel or on the fixed o-ring (the seed's solid and dashed curves);
 * ``fig7.png`` (2 ms and 50 ms ramps; time from the start of the second ramp, as the seed shifts its red curve),
   ``fig8.png`` (3 µm and 1 µm), ``fig9.png`` (both surfaces), ``fig16.png``: the five panels against time;
 * ``fig10.png``, ``fig11.png``: μ and min gap against log|v| for a = 0.02, 0.1, 0.5 m/s² over the steady
@@ -40,7 +42,14 @@ import numpy as np
 import ehl_jax as ej
 from ehl_jax import cli, io
 from ehl_jax import transient_presets as tp
-from ehl_jax.plotting import _arrows, _figure, _save, plot_stroke_angle, plot_transient, plot_transient_stribeck
+from ehl_jax.plotting import (
+    _arrows,
+    _figure,
+    _save,
+    plot_stroke_angle,
+    plot_transient,
+    plot_transient_stribeck,
+)
 
 GROUPS = {
     "fig7": ["fig7-ramp-2ms", "fig7-ramp-50ms"],
@@ -55,6 +64,9 @@ GROUPS = {
     # seed §4.1, Figs. 13–14: the reciprocating rig of Vladescu et al., against the stroke angle
     "fig13": ["vladescu-2Hz", "vladescu-3Hz"],
     "fig14": ["vladescu-3Hz", "vladescu-3Hz-3000Nm"],
+    # seed §4.2, Fig. 18: the IFAS rig ramps, roughness on the moving (solid) or fixed (dashed) surface
+    "fig18a": [f"ifas-rig-31N-v{v}{tag}" for v in ("0.05", "0.1", "0.2") for tag in ("", "-fixed")],
+    "fig18b": [f"ifas-rig-{n}-v0.1{tag}" for n in ("31N", "62N") for tag in ("", "-fixed")],
 }
 
 
@@ -198,6 +210,10 @@ def main(argv=None):
             path = fig_stroke(runner, g, names, ["f = 2 Hz", "f = 3 Hz"])
         elif g == "fig14":
             path = fig_stroke(runner, g, names, ["w = 1000 N/m", "w = 3000 N/m"])
+        elif g in ("fig18a", "fig18b"):
+            labels = [n.replace("ifas-rig-", "").replace("-fixed", ", rough o-ring").replace("-v", ", v_max ")
+                      + ("" if n.endswith("-fixed") else ", rough steel") for n in names]
+            path = fig_time(runner, g, names, labels)
         elif g in ("fig10", "fig11"):
             path = fig_accel(runner, g, names, [f"a = {float(tp.get(n).kinematics.acceleration):g} m/s^2"
                                                 for n in names])

@@ -137,7 +137,7 @@ PRESETS: dict[str, TransientPreset] = {
         "Seed Fig. 14 (green), §4.1: as vladescu-3Hz at w = 3000 N/m (preset steel-silica-3000); two periods.",
         "steel-silica-3000", Sinus(amplitude=math.pi * 3.0 * 0.0286, frequency=3.0), 2.0 / 3.0, stroke_angle=True),
     **{f"ifas-rig-{n}-v{v:g}{tag}": TransientPreset(
-        f"Seed Fig. 18, §4.2: IFAS rig, F_N = {n}, accelerate 0 -> {v:g} m/s -> 0 at a = 0.1 m/s^2 (ASSUMED: the"
+        f"Seed Fig. 18, §4.2: IFAS rig, F_N = {n[:-1]} N, accelerate 0 -> {v:g} m/s -> 0 at a = 0.1 m/s^2 (ASSUMED: the"
         " seed gives neither the three maximum speeds nor the acceleration), roughness on the "
         + ("fixed o-ring (the seed's dashed curves)." if tag else "moving steel cylinder (the seed's solid curves).")
         + " From the rough-Hertz state; mu and v against time.", f"ifas-rig-{n}{tag}", AccelDecel(0.1, v),

@@ -222,7 +222,7 @@ def test_toml_topography_to_a_stribeck_curve_like_the_self_affine_case(tmp_path)
     affine = ej.Case.preset("default").replace(**{**fit.case_fields(), "h_rms": psd.h_rms})
     assert psd.rms_slope == pytest.approx(affine.spectrum().rms_slope, rel=0.05)
     speeds = np.geomspace(1e-4, 1.0, 6)
-    num = ej.Numerics(n_cells=96)
+    num = ej.Numerics(n_cells=80)  # the sweep and CLI tests' grid: their compiled programs serve this one too
     a = ej.stribeck(measured, speeds, numerics=num)
     b = ej.stribeck(affine, speeds, numerics=num)
     for r in (a, b):

@@ -8,8 +8,8 @@ from scipy.interpolate import PchipInterpolator
 
 from ehl_jax.factors import patir_cheng as pc
 from ehl_jax.factors import tripp
-from ehl_jax.roughness import SelfAffine
 from ehl_jax.factors.separation import GapGrid
+from ehl_jax.roughness import SelfAffine
 from ehl_jax.tabulate.compute import TableGrid, compute_table
 
 GAMMAS = (1 / 9, 1 / 6, 1 / 3, 1.0, 3.0, 6.0, 9.0)

@@ -54,3 +54,24 @@ def test_vladescu_rig_statements():
     M2, M3, MW = (np.interp(grid, a, m) for a, m in ((a2, mu2), (a3, mu3), (aw, muw)))
     print(f"mean mu over the period: 2 Hz {M2.mean():.5f}, 3 Hz {M3.mean():.5f}, 3 Hz 3000 N/m {MW.mean():.5f}; "
           f"min gap: {G2.min() * 1e9:.1f}, {G3.min() * 1e9:.1f}, {GW.min() * 1e9:.1f} nm")
+
+
+@pytest.mark.slow
+def test_ifas_rig_roughness_placement_changes_the_friction():
+    """Seed §4.2: roughness on the moving steel cylinder (the experiment) against roughness on the fixed o-ring
+    (the seed's §2 theory) gives different friction during the ramp (F_N = 31 N, 0 → 0.1 m/s → 0 at 0.1 m/s²):
+    measured at t = 0.2 s μ 0.544 (moving) against 0.700 (fixed) and a thicker film (1.40 against 1.07 µm), the
+    fluid carried in the moving valleys (φ_s > 0). Both runs finish from the rough-Hertz state with finite values."""
+    out = {}
+    for name in ("ifas-rig-31N-v0.1", "ifas-rig-31N-v0.1-fixed"):
+        p = tp.get(name)
+        r = ej.transient(p.load_case(), p.kinematics, p.t_end)
+        t, mu, g = (np.asarray(a) for a in (r.t, r.mu, r.min_gap))
+        assert np.all(np.isfinite(mu)) and np.all(np.isfinite(g)) and t[-1] == pytest.approx(p.t_end)
+        out[name] = (t, mu, g)
+    (tm, mm, gm), (tf, mf, gf) = out.values()
+    at = np.linspace(0.1, 1.9, 19)
+    Mm, Mf = np.interp(at, tm, mm), np.interp(at, tf, mf)
+    assert np.max(np.abs(Mm / Mf - 1.0)) > 0.15
+    assert np.interp(0.2, tm, mm) < 0.85 * np.interp(0.2, tf, mf)
+    assert np.interp(0.2, tm, gm) > 1.2 * np.interp(0.2, tf, gf)

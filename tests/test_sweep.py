@@ -161,8 +161,11 @@ _TWO_DEVICES = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow
 def test_two_emulated_devices_equal_one(reference8):
-    """A batch of 8 split over two devices (4 each, the batch shape already compiled and cached)."""
+    """A batch of 8 split over two devices (4 each). Runs with the slow tests: the two-device program compiles anew
+    in the subprocess (80–180 s on the 2-core machine, a third of the default suite's budget); the default suite
+    keeps the batch, resume, failure and cluster tests."""
     env = {**os.environ, "XLA_FLAGS": "--xla_force_host_platform_device_count=2"}
     out = subprocess.run([sys.executable, "-c", _TWO_DEVICES, json.dumps(GRID8)], env=env, capture_output=True,
                          text=True, timeout=900)
