@@ -204,9 +204,12 @@ def test_psd_csv_units_in_the_header(tmp_path):
     assert t.h_rms == pytest.approx(1e-6, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_toml_topography_to_a_stribeck_curve_like_the_self_affine_case(tmp_path):
     """Topography file named in a case file → tables → Stribeck curve, against the self-affine Case of the same
-    H, q0, qr, q1 (from :func:`fit_self_affine`) and h_rms. The measured spectrum scatters about the self-affine one (rms slopes within 5 %), so
+    H, q0, qr, q1 (from :func:`fit_self_affine`) and h_rms. Runs with the slow tests: its march needs the
+    pseudo-transient repair at 0.16 m/s, whose programs compile for this test alone (115–130 s of the default
+    suite's budget); the default suite keeps reading, stitching and fitting measured spectra. The measured spectrum scatters about the self-affine one (rms slopes within 5 %), so
     the curves agree within 8 % in μ (measured: 5.4 % at most, in the mixed regime where μ falls steeply) and 10 %
     in the minimum gap above the boundary regime."""
     L, n, lc = 1e-3, 512, 0.25e-3
