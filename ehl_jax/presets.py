@@ -40,6 +40,12 @@ _IFAS_ALT_NOTE = (
     " width; every other value as printed. See docs/design_decisions.md, 'Fig. 12: the sigma_f = 1 MPa peak'."
 )
 
+#: seed §4.1, Vladescu et al.'s rig: steel cylinder on fused silica, E* = 1/((1 − ν1²)/E1 + (1 − ν2²)/E2) = 56.6 GPa
+#: from (210 GPa, 0.29) and (73 GPa, 0.17), entered as E with ν = 0
+_STEEL_SILICA = dict(
+    _SEED3, radius=4e-2, load=1000.0, youngs_modulus=56.6e9, poisson_ratio=0.0, viscosity=0.062,
+    tau_contact=10e6, h_rms=18e-9, hurst=0.8, q0=1e5, qr=1e5, q1=1e9,
+)
 #: seed §4.2, the IFAS rig: NBR o-ring segment (D = 5 mm, L = 4 cm) on a rotating steel cylinder (R = 20 cm)
 _IFAS_RIG = dict(
     _SEED3, radius=1.0 / (1.0 / 2.5e-3 + 1.0 / 0.2), load=31.0 / 0.04, h_rms=2e-6, tau_contact=11.5e6,
@@ -112,10 +118,7 @@ PRESETS: dict[str, Preset] = {
         " oil eta = 0.062 Pa s (45 C), steel h_rms = 18 nm. Stiff and lightly loaded (nearly rigid): E* = 56.6 GPa"
         " entered as E with nu = 0. Spectrum shape not given: H = 0.8, q0 = qr = 1e5, q1 = 1e9 1/m assumed;"
         " tau1 = 10 MPa assumed.",
-        dict(
-            _SEED3, radius=4e-2, load=1000.0, youngs_modulus=56.6e9, poisson_ratio=0.0, viscosity=0.062,
-            tau_contact=10e6, h_rms=18e-9, hurst=0.8, q0=1e5, qr=1e5, q1=1e9,
-        ),
+        dict(_STEEL_SILICA),
         title="steel on fused silica, seed §4.1 (stiff)",
     ),
     "ifas-rig-31N": Preset(
@@ -139,10 +142,7 @@ PRESETS: dict[str, Preset] = {
         "Seed §4.1 reciprocating rig (Vladescu et al.) at w = 3000 N/m (seed Fig. 14, green); otherwise as"
         " steel-silica (E* = 56.6 GPa from E = 210/73 GPa, nu = 0.29/0.17; eta = 0.062 Pa s; h_rms = 18 nm; spectrum"
         " shape and tau1 = 10 MPa assumed).",
-        dict(
-            _SEED3, radius=4e-2, load=3000.0, youngs_modulus=56.6e9, poisson_ratio=0.0, viscosity=0.062,
-            tau_contact=10e6, h_rms=18e-9, hurst=0.8, q0=1e5, qr=1e5, q1=1e9,
-        ),
+        dict(_STEEL_SILICA, load=3000.0),
         title="steel on fused silica at 3000 N/m, seed §4.1",
     ),
 }
