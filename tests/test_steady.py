@@ -198,7 +198,8 @@ def test_gradients_match_central_finite_differences():
 
 # -- every seed preset over 1e-7 … 10 m/s --------------------------------------------------------------------
 @pytest.mark.slow
-@pytest.mark.parametrize("preset", ["seed-3um", "fzj", "steel-silica", "ifas-R2.5mm-sf10", "ifas-R2.5cm-sf1"])
+@pytest.mark.parametrize("preset", ["seed-3um", "fzj", "steel-silica", "ifas-R2.5mm-sf10", "ifas-R2.5cm-sf1",
+                                    "steel-silica-3000", "ifas-rig-31N", "ifas-rig-31N-fixed"])
 def test_every_preset_converges_from_boundary_to_full_film(preset):
     """No hand tuning: the default numerics converge at every speed (or the call raises ConvergenceError), every
     residual block is within tolerance, and the pressure has vanished at both ends of the domain (fully flooded, the
