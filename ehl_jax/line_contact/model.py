@@ -131,7 +131,8 @@ class Model(eqx.Module):
     def _blocks(self, y, v, tr):
         """The pieces of the Jacobian: gap-row diagonal dgap/h, ∂p_cont/∂ln π, the elastic factor k/h, the banded
         Reynolds block ∂R/∂ln π (dense array, half-bandwidth b) and the three diagonals of ∂R/∂P (Poiseuille flux
-        couples only neighbouring cells; Q and the Couette flux depend on ln π alone)."""
+        couples only neighbouring cells; the Couette flux depends on ln π alone, and Q on ln π and, with a
+        pressure-dependent viscosity, on P of the same neighbours)."""
         n, c = self.n, self.ct.case
         lp, P, lu = self.unpack(y)
         ones = jnp.ones_like(lp)
