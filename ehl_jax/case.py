@@ -180,6 +180,8 @@ class Case(eqx.Module):
                 eta0 = conc.get("viscosity", math.inf)
                 if not (math.isfinite(v) and 0.0 <= v < eta0):
                     raise ParameterError(k, v, unit, f"[0, viscosity) = [0, {eta0:g}) {why}")
+            elif k == "flow_index" and self.rheology == "cross":  # Cross exponent m = 1 − n must be > 0
+                check_range(k, v, unit, 0.0, 1.0, lo_open=True, hi_open=True)
             elif k == "flow_index":
                 check_range(k, v, unit, 0.0, 2.0, lo_open=True, hi_open=False)
             elif k == "pressure_viscosity":

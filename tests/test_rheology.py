@@ -79,6 +79,8 @@ def test_rheology_fields_are_validated():
         DEFAULT.replace(rheology="cross", relaxation_time=1e-3, viscosity_inf=0.5)
     with pytest.raises(ParameterError, match="flow_index"):
         DEFAULT.replace(rheology="power-law", relaxation_time=1e-3, flow_index=-0.2)
+    with pytest.raises(ParameterError, match=r"flow_index = 1.0; valid range: \(0, 1\)"):
+        DEFAULT.replace(rheology="cross", relaxation_time=1e-3)  # the Cross exponent 1 − n must be > 0
     with pytest.raises(ParameterError, match="rheology"):
         DEFAULT.replace(rheology="bingham")
     # the unused fields of the Newtonian default are not checked, and a case file round-trips the new fields
