@@ -63,7 +63,7 @@ def bruggeman_conductivity(dist: GapDistribution, n_bisect: int = 90) -> np.ndar
     return sigma
 
 
-def _cell_inv_u(dist: GapDistribution):
+def cell_inv_u(dist: GapDistribution):
     """∫_cell du/u per unit mass, exact for a density uniform in the cell; open top cell: 1/u_top. (R, N+1)."""
     e = dist.edges
     a, b = e[:-1], e[1:]
@@ -131,7 +131,7 @@ def emt_factors(dist: GapDistribution, cutoffs=None, fs_cutoff=None) -> dict:
     phi_s = (Us - ub) / dist.unit
     phi_fp = Us / ub
     # φ_fs integrand u(u − U_s)/(u³+σ) = [u³/(u³+σ)]·(1/u) − U_s u/(u³+σ); the 1/u factor integrated exactly
-    inv_u = _cell_inv_u(dist)
+    inv_u = cell_inv_u(dist)
     with np.errstate(divide="ignore", invalid="ignore"):
         frac3 = np.where(u3 > 0, u3 / den, 1.0)
         lin = np.where(sigma[:, None] > 0, u / den, 0.0)

@@ -20,7 +20,7 @@ from scipy import special
 from scipy.interpolate import PchipInterpolator
 
 from ..contact.persson import PerssonContact, SeparationGrid
-from ..factors.emt import emt_factors
+from ..factors.emt import cell_inv_u, emt_factors
 from ..factors.separation import GapGrid, LevelGeometry, gap_distribution_hat
 
 #: π at the EMT percolation threshold A/A0 = ½:  erf(√2 π_c) = ½
@@ -136,14 +136,9 @@ def compute_table(
     phi_f = np.exp(_pchip(lpf, np.log(np.maximum(ff["phi_f"], 1e-300)), log_pi))
     phi_fs_c = _pchip(lpf, ff["phi_fs_c"], log_pi)
     # P(u) itself on the coarse rows, for the shear-rate average of a non-Newtonian φ_f (seed eq. 12, spec §8.3):
-    # the ∫du/u weight of every cell (exact for a piecewise-constant density; the open top cell at its mean) and
-    # its representative gap
+    # the ∫P/u du of every cell (the same cell weights as φ_f's) and its representative gap
     e = dist.edges
-    a, b = e[:-1], e[1:]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        per = np.where(a > 0, np.log(b / np.where(a > 0, a, 1.0)) / (b - a), 0.0)
-    pu_weight = np.concatenate([dist.mass[:, :-1] * per[None, :], (dist.mass[:, -1] / dist.u_rep[:, -1])[:, None]],
-                               axis=1)
+    pu_weight = dist.mass * cell_inv_u(dist)
     ast = contact.asymptote()
     out = {
         "log_pi": log_pi,
