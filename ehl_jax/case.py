@@ -44,12 +44,18 @@ FIELDS: dict[str, tuple[str, str]] = {
     "pressure_viscosity": ("1/Pa", "pressure–viscosity coefficient α (barus)"),
     "roelands_z": ("-", "pressure index z (roelands)"),
     "roelands_p_ref": ("Pa", "reference pressure p_r (roelands)"),
+    "drive_stiffness": ("N/m^2", "stiffness k of the drive spring per unit contact length, k_total/L (drive 'spring')"),
+    "drive_mass": ("kg/m", "moving mass m per unit contact length, m_total/L (drive 'spring'; 0: massless)"),
+    "creep_speed": ("m/s", "regularisation speed v_c of the contact friction's direction v/(v² + v_c²)^½ "
+                           "(drive 'spring')"),
 }
 STATIC_FIELDS: dict[str, tuple[tuple[str, ...], str]] = {
     "placement": (("stationary", "moving"), "which surface carries the roughness"),
     "flow_model": (("persson", "patir-cheng"), "flow/friction-factor model"),
     "rheology": (RHEOLOGIES, "shear dependence of the viscosity (ehl_jax.rheology)"),
     "piezoviscosity": (PIEZOVISCOSITIES, "pressure dependence of the viscosity (ehl_jax.rheology)"),
+    "drive": (("prescribed", "spring"), "how the sliding speed follows the kinematics: prescribed, or through a "
+                                        "spring and mass (rig compliance, transient runs)"),
 }
 #: the fields that each rheology / pressure law uses (validated when it is chosen)
 RHEOLOGY_FIELDS = {
@@ -58,6 +64,8 @@ RHEOLOGY_FIELDS = {
     "eyring": ("eyring_stress",), "none": (), "barus": ("pressure_viscosity",),
     "roelands": ("roelands_z", "roelands_p_ref"),
 }
+#: the fields that each drive uses
+DRIVE_FIELDS = {"prescribed": (), "spring": ("drive_stiffness", "drive_mass", "creep_speed")}
 #: fields that enter through the table build: the roughness shape (hurst, q0, qr, q1, gamma; not differentiable)
 #: and the φ_f cut-off (cutoff_gap; differentiable, the tables being smooth in ln(u_c/h_rms))
 SHAPE_FIELDS = ("hurst", "q0", "qr", "q1", "gamma", "cutoff_gap")
@@ -106,10 +114,14 @@ class Case(eqx.Module):
     Pa·s (η0), ``tau_contact`` Pa, ``h_rms`` m, ``hurst`` –, ``q0``/``qr``/``q1`` rad/m, ``gamma`` –,
     ``cutoff_gap`` m; the lubricant's rheology (used only by the model chosen, :mod:`ehl_jax.rheology`):
     ``viscosity_inf`` Pa·s, ``relaxation_time`` s, ``flow_index`` –, ``yasuda_a`` –, ``eyring_stress`` Pa,
-    ``pressure_viscosity`` 1/Pa, ``roelands_z`` –, ``roelands_p_ref`` Pa.
+    ``pressure_viscosity`` 1/Pa, ``roelands_z`` –, ``roelands_p_ref`` Pa; the rig's drive (used only with
+    ``drive="spring"``, :mod:`ehl_jax.solvers.transient._drive`): ``drive_stiffness`` N/m² (spring per unit contact
+    length), ``drive_mass`` kg/m, ``creep_speed`` m/s.
     Static: ``placement`` ("stationary": roughness on the still cylinder, the seed's case; "moving": on the
     sliding surface), ``flow_model`` ("persson" or "patir-cheng"), ``rheology`` ("newtonian", "carreau-yasuda",
-    "cross", "power-law", "eyring"), ``piezoviscosity`` ("none", "barus", "roelands"), ``name`` and ``psd`` (an optional
+    "cross", "power-law", "eyring"), ``piezoviscosity`` ("none", "barus", "roelands"), ``drive`` ("prescribed": the
+    flat slides with the kinematics; "spring": a transient run's kinematics drive it through a spring and a mass),
+    ``name`` and ``psd`` (an optional
     :class:`~ehl_jax.roughness.Tabulated` spectrum whose *shape* replaces the self-affine one; its amplitude is set
     by ``h_rms``).
     """
@@ -135,10 +147,14 @@ class Case(eqx.Module):
     pressure_viscosity: Any = 0.0
     roelands_z: Any = 0.6
     roelands_p_ref: Any = 1.96e8
+    drive_stiffness: Any = 1e6
+    drive_mass: Any = 0.0
+    creep_speed: Any = 1e-6
     placement: str = eqx.field(static=True, default="stationary")
     flow_model: str = eqx.field(static=True, default="persson")
     rheology: str = eqx.field(static=True, default="newtonian")
     piezoviscosity: str = eqx.field(static=True, default="none")
+    drive: str = eqx.field(static=True, default="prescribed")
     name: str = eqx.field(static=True, default="custom")
     psd: Tabulated | None = eqx.field(static=True, default=None)
 
@@ -160,6 +176,7 @@ class Case(eqx.Module):
         if "gamma" in conc:
             check_range("gamma", conc["gamma"], "-", 0.0, 1.0, lo_open=True, hi_open=False)
         self._validate_rheology(conc)
+        self._validate_drive(conc)
         if self.psd is None and all(k in conc for k in ("hurst", "q0", "qr", "q1")):
             validate_self_affine(1.0, conc["hurst"], conc["q0"], conc["qr"], conc["q1"])
         for k, (choices, _) in STATIC_FIELDS.items():
@@ -188,6 +205,20 @@ class Case(eqx.Module):
                 check_positive(k, v, unit, allow_zero=True)
             elif not (math.isfinite(v) and v > 0.0):
                 raise ParameterError(k, v, unit, f"finite and > 0 {why}")
+
+    def _validate_drive(self, conc: dict) -> None:
+        """The fields of a spring drive (unused and not checked with prescribed kinematics)."""
+        if self.drive != "spring":
+            return
+        for k in DRIVE_FIELDS["spring"]:
+            if k not in conc:
+                continue
+            v, unit = conc[k], FIELDS[k][0]
+            if k == "drive_mass":
+                check_positive(k, v, unit, allow_zero=True)
+            elif not (math.isfinite(v) and v > 0.0):
+                raise ParameterError(k, v, unit, "finite and > 0 for drive 'spring' (an infinitely stiff drive is "
+                                                 "drive 'prescribed')")
 
     # -- derived quantities ---------------------------------------------------------------------------------
     @property

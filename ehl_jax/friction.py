@@ -34,14 +34,19 @@ def pressure_gradient(p, grid):
     return 0.5 * (g[1:] + g[:-1])
 
 
-def observables(model, y, v) -> dict:
-    """Scalars and fields of a converged state at sliding speed v (m/s), SI units."""
+def observables(model, y, v, direction=None) -> dict:
+    """Scalars and fields of a converged state at sliding speed v (m/s), SI units.
+
+    ``direction``: the factor that replaces sgn(v) in the contact shear stress (default sgn(v); a spring drive
+    passes its regularised v/(v² + v_c²)^½, :mod:`ehl_jax.solvers.transient._drive`). ``force_ratio`` is the
+    friction force on the flat over the load, −∫τ̄ dx / w, signed with v (μ = sgn(v)·force_ratio)."""
     c, grid = model.ct.case, model.grid
     F = model.fields(y)
     fac = F["factors"]
     gap, dx = F["gap"], grid.dx
     dpdx = pressure_gradient(F["p_fluid"], grid)
     sgn = jnp.sign(v)
+    dirn = sgn if direction is None else direction
     if is_newtonian(c):
         couette = (fac["phi_f"] + fac["phi_fs"]) * c.viscosity
     else:
@@ -50,17 +55,19 @@ def observables(model, y, v) -> dict:
         rho = model.ct.viscosity_ratio_of(F["lp"], v)
         couette = f_p * c.viscosity * rho * fac["phi_f"] + fac["phi_fs"] * viscosity(c, v / gap, F["p_fluid"])
     tau_f = -couette * v / gap - 0.5 * fac["phi_fp"] * gap * dpdx
-    tau_c = -c.tau_contact * F["area"] * sgn
+    tau_c = -c.tau_contact * F["area"] * dirn
     tau = tau_f + tau_c
     w = c.load
-    mu = jnp.where(sgn == 0, 0.0, -sgn * jnp.sum(tau * dx) / w)  # v = 0: +0, not −0
+    force = -jnp.sum(tau * dx) / w
+    mu = jnp.where(sgn == 0, 0.0, sgn * force)  # v = 0: +0, not −0
     mu_c = c.tau_contact * jnp.sum(F["area"] * dx) / w
     a = jnp.sqrt(4.0 * c.load * c.radius / (jnp.pi * c.e_star))
     width = jnp.sum(F["area"] * dx)
     return dict(
         mu=mu,
-        mu_contact=mu_c * jnp.abs(sgn),
-        mu_fluid=mu - mu_c * jnp.abs(sgn),
+        mu_contact=mu_c * jnp.abs(dirn),
+        mu_fluid=mu - mu_c * jnp.abs(dirn),
+        force_ratio=force,
         solid_load_ratio=jnp.sum(F["p_cont"] * dx) / w,
         contact_width=width,
         contact_area_ratio=width / (2.0 * a),

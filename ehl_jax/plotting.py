@@ -172,7 +172,8 @@ def _in_window(t, window):
 
 
 def plot_transient(results: Sequence[tuple[str, object]], path, window=None, title: str | None = None):
-    """The seed's five panels against time (Figs. 7–9): (a) sliding speed v, (b) μ (dashed: contact part),
+    """The seed's five panels against time (Figs. 7–9): (a) sliding speed v, (b) μ (dashed: contact part; with a
+    spring drive also the flat's speed and the spring force over the load, dotted),
     (c) solid load ratio, (d) contact area ratio, (e) minimum gap (µm, log axis); every run in its own colour.
 
     ``results``: (label, :class:`~ehl_jax.solvers.transient.TransientResult`) pairs (anything with ``t, speed, mu,
@@ -188,8 +189,13 @@ def plot_transient(results: Sequence[tuple[str, object]], path, window=None, tit
         c = f"C{i}"
         m = _in_window(r.t, window)
         t = np.asarray(r.t, dtype=float)[m]
-        axes[0].plot(t, np.asarray(r.speed, dtype=float)[m], color=c, label=label)
+        driven = getattr(getattr(r, "case", None), "drive", "prescribed") == "spring"
+        axes[0].plot(t, np.asarray(r.speed, dtype=float)[m], color=c, label=f"{label} (drive)" if driven else label)
         axes[1].plot(t, np.asarray(r.mu, dtype=float)[m], color=c, label=label)
+        if driven:  # spring drive: the flat's own speed, and the spring force the arm measures
+            axes[0].plot(t, np.asarray(r.sliding_speed, dtype=float)[m], color=c, ls=":", label=f"{label} (flat)")
+            axes[1].plot(t, np.abs(np.asarray(r.mu_drive, dtype=float)[m]), color=c, ls=":", lw=1.2,
+                         label=f"{label} (spring force / load)")
         axes[1].plot(t, np.asarray(r.mu_contact, dtype=float)[m], color=c, ls="--", lw=0.9,
                      label=f"{label} (contact)")
         axes[2].plot(t, np.asarray(r.solid_load_ratio, dtype=float)[m], color=c, label=label)

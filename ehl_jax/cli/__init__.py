@@ -18,7 +18,8 @@ main case, ``DIR/stribeck_<name>.csv`` for each compared case, ``DIR/stribeck.pn
 ``DIR/case.json``; ``psd`` writes ``DIR/psd.csv`` (q [rad/m], C [m^4]), ``DIR/psd.png`` (C(q) with the self-affine
 fit and its cut-offs) and ``DIR/psd.json`` (the fit, last). Everything is computed before anything is written; every file is written atomically and
 ``case.json`` last (an old one is removed first), so a directory with a ``case.json`` holds a complete set.
-``transient`` writes ``DIR/transient.csv`` (columns :data:`TRANSIENT_COLUMNS`), ``DIR/fields.npz`` (field
+``transient`` writes ``DIR/transient.csv`` (columns :data:`TRANSIENT_COLUMNS`, and :data:`DRIVE_COLUMNS` for a
+case with a spring drive), ``DIR/fields.npz`` (field
 snapshots), ``DIR/transient.png`` (v, μ, solid load, contact area, min gap against t) and, for accelerate–decelerate
 kinematics, ``DIR/transient_stribeck.png`` (μ and min gap against log|v| over the steady Stribeck curve, or a
 quasi-steady run where the steady solver does not converge — the IFAS presets).
@@ -80,6 +81,7 @@ from .sweep import _configure_sweep, _configure_sweep_plot, cmd_sweep, cmd_sweep
 from .tables import _configure_tables, cmd_tables, compute_table_rows, write_table_outputs  # noqa: F401
 from .transient import (  # noqa: F401
     DEFAULT_SNAPSHOTS,
+    DRIVE_COLUMNS,
     QUASI_STEADY_ACCELERATION,
     TRANSIENT_COLUMNS,
     QuasiSteadyCurve,
@@ -89,6 +91,7 @@ from .transient import (  # noqa: F401
     compute_transient,
     quasi_steady_curve,
     resolve_transient,
+    transient_columns,
     transient_record,
     transient_rows,
     write_transient_outputs,

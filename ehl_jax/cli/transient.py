@@ -32,12 +32,26 @@ _TRANSIENT_SOURCE = {
     "time_s": "t", "speed_m_s": "speed", "mu": "mu", "mu_contact": "mu_contact", "mu_fluid": "mu_fluid",
     "solid_load_ratio": "solid_load_ratio", "contact_area_ratio": "contact_area_ratio", "min_gap_m": "min_gap",
 }
+#: columns added for a case with a spring drive (``Case.drive = "spring"``): the flat's sliding speed and the
+#: spring force over the load (then ``speed_m_s`` is the drive's speed)
+DRIVE_COLUMNS = ("sliding_speed_m_s", "mu_drive")
+_DRIVE_SOURCE = {"sliding_speed_m_s": "sliding_speed", "mu_drive": "mu_drive"}
 DEFAULT_SNAPSHOTS = 8
 
 
+def _driven(result) -> bool:
+    return getattr(result.case, "drive", "prescribed") == "spring"
+
+
+def transient_columns(result) -> tuple:
+    """The columns of ``transient.csv`` for this result: TRANSIENT_COLUMNS, then DRIVE_COLUMNS with a spring drive."""
+    return TRANSIENT_COLUMNS + (DRIVE_COLUMNS if _driven(result) else ())
+
+
 def transient_rows(result) -> dict:
-    """The time series of a TransientResult as the columns of TRANSIENT_COLUMNS (numpy, SI units)."""
-    return {col: np.asarray(getattr(result, attr), dtype=float) for col, attr in _TRANSIENT_SOURCE.items()}
+    """The time series of a TransientResult as the columns of :func:`transient_columns` (numpy, SI units)."""
+    src = dict(_TRANSIENT_SOURCE, **(_DRIVE_SOURCE if _driven(result) else {}))
+    return {col: np.asarray(getattr(result, attr), dtype=float) for col, attr in src.items()}
 
 
 def resolve_transient(spec: str, kinematics: str | None, t_end: float | None):
@@ -158,7 +172,7 @@ def write_transient_outputs(out: Path, case, result, say: Progress, window=None,
 
     csv, png = f"{prefix}.csv", f"{prefix}.png"
     npz = "fields.npz" if prefix == "transient" else f"fields_{prefix}.npz"
-    io.write_csv(out / csv, TRANSIENT_COLUMNS, transient_rows(result))
+    io.write_csv(out / csv, transient_columns(result), transient_rows(result))
     snap = result.snapshots
     arrays = {k: np.asarray(v, dtype=float) for k, v in snap.items()}
     arrays["snapshot_t"] = arrays.pop("t")

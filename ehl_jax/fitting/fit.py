@@ -43,7 +43,7 @@ __all__ = ["DIFF_FIELDS", "FitResult", "FitWarning", "fit", "model_stribeck", "s
 #: numeric fields that can be fitted or differentiated (the shape fields enter only through the table build)
 DIFF_FIELDS = ("radius", "load", "youngs_modulus", "poisson_ratio", "viscosity", "tau_contact", "h_rms", "cutoff_gap",
                "viscosity_inf", "relaxation_time", "flow_index", "yasuda_a", "eyring_stress", "pressure_viscosity",
-               "roelands_z", "roelands_p_ref")
+               "roelands_z", "roelands_p_ref", "drive_stiffness", "drive_mass", "creep_speed")
 #: default fit bounds of fields whose valid range is narrower than the (start/1e3, start·1e3) of the others
 DEFAULT_BOUNDS = {"flow_index": (0.05, 2.0)}
 #: fields fitted in their own units rather than their logarithm
@@ -171,6 +171,14 @@ def model_stribeck(case, speeds, numerics: Numerics | None = None, tables=None) 
     return stribeck_jvp(case, speeds, (), numerics, tables)[0]
 
 
+def _measured_mu(case, r):
+    """The μ(t) a rig records: the friction coefficient with prescribed kinematics; with a spring drive the force in
+    the spring over the load, |k s|/w (``mu_drive``: what the instrumented arm measures)."""
+    if case.drive == "spring":
+        return jnp.abs(jnp.asarray(r.mu_drive))
+    return jnp.asarray(r.mu)
+
+
 class _TransientModel:
     """μ(t) of a time-series data set at its times, and its derivatives, through :func:`ehl_jax.transient`.
 
@@ -213,7 +221,7 @@ class _TransientModel:
             c = case.replace(**{k: vals[i] for i, k in enumerate(DIFF_FIELDS)})
             r = ehl_jax.transient(c, self.kin, float(self.data.time[-1]), numerics=self.num, tables=self.tab,
                                   time_grid=tg, length_scale=ell, error_check=False, progress=False, **opts)
-            return jnp.interp(t_data, jnp.asarray(r.t), jnp.asarray(r.mu))
+            return jnp.interp(t_data, jnp.asarray(r.t), _measured_mu(c, r))
 
         T = jnp.asarray(_tangents(case, params))
         # all tangents in one run: the transient's Python-level stepping sees concrete primals, only the tangents

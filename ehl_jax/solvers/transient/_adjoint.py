@@ -11,7 +11,7 @@ import numpy as np
 
 from ... import _config  # noqa: F401
 from ...line_contact.model import Transient
-from ._scheme import _chunk, _model, _point_values
+from ._scheme import _chunk, _model, _point_values, _step_linear_solver, _step_residual
 
 
 # -- reverse mode: the discrete adjoint of a chunk ------------------------------------------------------------------
@@ -75,12 +75,12 @@ def _chunk_adjoint(case, tab, ell, carry, xs, ys, st, gs, os_, c_carry, c_ys, c_
         ybar = cy + cy_o + y_p
         model = _model(case, tab, ell, num)
         tr = tr_of(x, g, gp, o)
-        factor, solve = model.linear_solver(v, tr)
+        factor, solve = _step_linear_solver(model, y1, v, tr)
         f = factor(y1)
         (lam,) = jax.linear_transpose(lambda b: solve(f, b), ybar)(ybar)  # λ = J⁻ᵀȳ, the Newton factorisation
 
         def F(cs, g_, gp_, o_):
-            return _model(cs, tab, ell, num).residual(y1, v, tr_of(x, g_, gp_, o_))
+            return _step_residual(_model(cs, tab, ell, num), y1, v, tr_of(x, g_, gp_, o_))
 
         _, vjp_F = jax.vjp(F, case, g, gp, o)
         case_F, gb, gpb, ob = vjp_F(-lam)

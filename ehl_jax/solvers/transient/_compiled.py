@@ -47,11 +47,11 @@ from ._grid import (
     REPAIR_SHRINK,
     STARTUP_STEPS,
 )
-from ._scheme import _model, _point_values, _step_solve
+from ._scheme import EXTRA_SCALARS, _model, _point_values, _residual_norms, _step_solve
 
 #: status codes of a compiled run
 RUNNING, DONE, FAILED, FULL = 0, 1, 2, 3
-SC_KEYS = (*SCALARS, "volume", "boundary_outflow")
+SC_KEYS = (*SCALARS, *EXTRA_SCALARS)
 #: the step controller aims at a change indicator r = C_TARGET (r = 1: the C_MU / C_GAP limit). At 0.4 the time error
 #: matches the Python driver's at about the same number of steps (seed Fig. 9 sinus, 80 cells: 463 steps, 0.27 % of
 #: max μ against a run with a quarter of the steps; the Python driver: 439 steps, 0.27 %)
@@ -213,7 +213,7 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         new["n_att"] = S["n_att"] + 1
         new["n_rej"] = S["n_rej"] + reject.astype(jnp.int32)
         new["n_fail"] = S["n_fail"] + failed.astype(jnp.int32)
-        res = model.block_norms(model.residual(y1, v1, tr), y1)
+        res = _residual_norms(model, y1, v1, tr)
         new["fail"] = jnp.where(ok, S["fail"], jnp.concatenate([jnp.stack([t1, v1, dt]), res, st[1:2]]))
         too_small = failed & (dt / REPAIR_SHRINK < jnp.maximum(fail_ref / REPAIR_MAX_REDUCTION, ctrl["dt_min"]))
         # the buffers are full, or the caller's step limit is reached: the caller resumes or reports

@@ -22,6 +22,7 @@ from ...line_contact.grid import Numerics, length_scale
 from ...tabulate import CaseTables, table_for
 from .._blas import single_thread_blas
 from ..steady import _anonymous, _warn_thick_film, _warn_validity
+from ._drive import cap_dt_max
 from ._grid import (
     C_GAP,
     C_MU,
@@ -31,6 +32,7 @@ from ._grid import (
     MAX_STEPS,
     METHODS,
     MU_FLOOR,
+    N_MIN,
     REPAIR_MAX_REDUCTION,
     REPAIR_MAX_STEPS,
     REPAIR_SHRINK,
@@ -49,6 +51,7 @@ from ._scheme import (
     _coefficients,
     _point,
     _xs,
+    with_drive,
 )
 from ._start import (
     _chunk_fn,
@@ -423,6 +426,7 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     name, psd = case.name, case.psd
     case = _anonymous(case)
     th = METHODS[method] if theta is None else float(theta)
+    dt_max = cap_dt_max(case, dt_max, t_end, N_MIN)
     differentiating = _has_tracers(case) or _has_tracers(kin)
     if not differentiating:
         _warn_validity(case)
@@ -459,6 +463,7 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
 
     # initial state on the fixed grid
     y0, v0 = _initial_state(case, tab, ell_j, num, initial, kin)
+    y0 = with_drive(case, tab, ell_j, y0, v0, num)
     sc0, g0, o0, _ = _point(case, tab, ell_j, y0, _f64(v0), num)
 
     tg, adapt = _nodes(case, kin, t_end, snaps, grid_in, adapt, dt_scale, dt_max, dt_min, v_ref, _c(sc0["min_gap"]))

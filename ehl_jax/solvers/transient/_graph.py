@@ -47,8 +47,9 @@ from ._grid import (
     squeeze_time_traced,
 )
 from ._results import TransientResult, TransientState
-from ._scheme import _dry_guess, _film_state, _point, _step_solve
+from ._scheme import _dry_guess, _film_state, _point, _step_solve, with_drive
 from ._start import (
+    _check_state_shape,
     _film_length_scale,
     _initial_state,
     _node_codes,
@@ -101,8 +102,7 @@ def _initial_traced(case, tab, ell, num, initial, kin):
         st = initial.final if isinstance(initial, TransientResult) else initial
         return jnp.asarray(st.state), float(st.speed)
     y = jnp.asarray(initial, dtype=jnp.float64)
-    if y.shape != (2 * n + 1,):
-        raise ParameterError("initial", f"array of shape {y.shape}", "", f"a state vector of shape ({2 * n + 1},)")
+    _check_state_shape(case, y, n)
     return y, _v0(kin)
 
 
@@ -140,6 +140,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
             y0, v0 = _initial_state(case, tab, ell, num, initial, kin)
     else:
         y0, v0 = _initial_state(case, tab, ell, num, initial, kin)
+    y0 = with_drive(case, tab, ell, y0, v0, num)
     sc0, g0, o0, _ = _point(case, tab, ell, y0, _f64(v0), num)
 
     # nodes: breakpoints, snapshot times and t_end (the march chooses its own steps), or the given grid

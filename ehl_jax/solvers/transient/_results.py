@@ -32,7 +32,11 @@ class TransientResult:
 
     Scalars (``t`` and the rest, shape (n_t,)): ``speed, mu, mu_contact, mu_fluid, solid_load_ratio, contact_width,
     contact_area_ratio, min_gap, central_gap, u0``; ``volume`` (fluid volume per unit length Σ ū dx, m²) and
-    ``boundary_outflow`` (net volume outflow through the two ends of the domain, m²/s). ``iterations`` (Newton
+    ``boundary_outflow`` (net volume outflow through the two ends of the domain, m²/s); ``sliding_speed`` (m/s,
+    the flat's speed v: ``speed`` itself with prescribed kinematics, a state of the run with ``Case.drive =
+    "spring"``, where ``speed`` is the drive's) and ``mu_drive`` (the force that drives the flat over the load,
+    signed with the drive direction: k s/w of the spring, what an instrumented arm measures; with prescribed
+    kinematics the friction force over the load, sgn(v)·μ). ``iterations`` (Newton
     iterations of the step ending at each point; 0 at t = 0), ``residual`` (max-norm of the final scaled
     residual), ``theta`` (θ of the step ending at each point; NaN for BDF2 steps and at t = 0), ``substeps``
     (1, or the repair sub-step count of the planned step). ``snapshots``: dict with ``t`` (k,), ``x`` (N,) and the
@@ -53,12 +57,14 @@ class TransientResult:
     u0: object
     volume: object
     boundary_outflow: object
+    sliding_speed: object
+    mu_drive: object
     iterations: np.ndarray
     residual: np.ndarray
     theta: np.ndarray
     substeps: np.ndarray
     snapshots: dict
-    states: object = field(repr=False, default=None)
+    states: object = field(repr=False, default=None)  # (n_t, 2N+1), or (n_t, 2N+3) with a spring drive
     error_estimate: dict | None = None
     method: str = "cn"
     ell: float = 0.0

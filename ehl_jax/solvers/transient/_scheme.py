@@ -16,7 +16,12 @@ from ...line_contact.grid import make_grid
 from ...line_contact.model import Model, Transient
 from ...tabulate import CaseTables
 from ..steady import solve_state
+from . import _drive
 from ._grid import STARTUP_STEPS
+
+#: per-step scalars besides the observables: fluid volume, boundary outflow, the flat's sliding speed (the
+#: kinematics' speed unless a spring drives it) and the drive's force over the load
+EXTRA_SCALARS = ("volume", "boundary_outflow", "sliding_speed", "mu_drive")
 
 
 # -- the jitted pieces ----------------------------------------------------------------------------------------------
@@ -32,8 +37,28 @@ def _step_solve(model, v, tr, guess):
     """One implicit step: y* with F(y*; model, v, tr) = 0, and the status as floats [converged, iterations,
     residual]. Differentiated implicitly (:func:`ehl_jax.solvers.newton.newton_solve`: the tangent system is
     solved with the same Schur factorisation as the Newton steps; reverse mode transposes it)."""
-    y, st = solve_state(model, v, jax.lax.stop_gradient(guess), tr)
+    if _drive.is_driven(model, guess):  # v is the drive's speed; the sliding speed is a state
+        y, st = _drive.solve_step(model, v, jax.lax.stop_gradient(guess), tr)
+    else:
+        y, st = solve_state(model, v, jax.lax.stop_gradient(guess), tr)
     return y, jnp.stack([st.converged.astype(y.dtype), st.iterations.astype(y.dtype), st.residual])
+
+
+def _step_residual(model, y, v, tr):
+    """The step's residual (film, or film + drive for a driven state)."""
+    return _drive.residual(model, y, v, tr) if _drive.is_driven(model, y) else model.residual(y, v, tr)
+
+
+def _step_linear_solver(model, y, v, tr):
+    """``(factor, solve)`` of the step's Newton systems (``y`` only for its shape)."""
+    return _drive.linear_solver(model, v, tr) if _drive.is_driven(model, y) else model.linear_solver(v, tr)
+
+
+def _residual_norms(model, y, v, tr):
+    """Max-norms of the film's residual blocks (gap, Reynolds, load) of a step's state."""
+    r = _step_residual(model, y, v, tr)
+    n2 = 2 * model.n + 1
+    return model.block_norms(r[:n2], y[:n2])
 
 
 def _boundary(model: Model, F, v):
@@ -41,23 +66,54 @@ def _boundary(model: Model, F, v):
     return J[-1] - J[0]
 
 
+def _observables(model: Model, y, v):
+    """(observables, film state, sliding speed) of a state at the kinematics' speed v (m/s)."""
+    if _drive.is_driven(model, y):
+        yf, vs = _drive.film_part(model, y), _drive.sliding_speed(model, y)
+        obs = observables(model, yf, vs, direction=_drive.direction(model.ct.case, vs))
+        return obs, yf, vs
+    return observables(model, y, v), y, v
+
+
 def _point_values(model: Model, y, v):
-    """Observables (scalars), fluid volume, boundary outflow, gap and net outflow of a state."""
-    F = model.fields(y)
-    out, _ = model.outflow(F, v)
-    obs = observables(model, y, v)
+    """Observables (scalars with :data:`EXTRA_SCALARS`), gap and net outflow of a state at the kinematics' speed v;
+    for a driven state the gap and outflow vectors end with the drive's entries and their rates."""
+    obs, yf, vs = _observables(model, y, v)
+    F = model.fields(yf)
+    out, _ = model.outflow(F, vs)
     sc = {k: obs[k] for k in SCALARS}
     sc["volume"] = jnp.sum(F["gap"] * model.grid.dx)
-    sc["boundary_outflow"] = _boundary(model, F, v)
-    return sc, F["gap"], out
+    sc["boundary_outflow"] = _boundary(model, F, vs)
+    sc["sliding_speed"] = jnp.asarray(vs, y.dtype)
+    gap = F["gap"]
+    if _drive.is_driven(model, y):
+        z, rate = _drive.rates(model, y, v)
+        sc["mu_drive"] = z[1]
+        gap, out = jnp.concatenate([gap, z]), jnp.concatenate([out, rate])
+    else:
+        sc["mu_drive"] = obs["force_ratio"]
+    return sc, gap, out
 
 
 @partial(jax.jit, static_argnames=("num",))
 def _point(case, tab, ell, y, v, num):
     model = _model(case, tab, ell, num)
     sc, gap, out = _point_values(model, y, v)
-    obs = observables(model, y, v)
+    obs, _, _ = _observables(model, y, v)
     return sc, gap, out, {k: obs[k] for k in FIELDS}
+
+
+@partial(jax.jit, static_argnames=("num",))
+def _augment(case, tab, ell, y, v, num):
+    """The driven state of a film state ``y`` at sliding speed v (m/s), the spring in equilibrium."""
+    return _drive.augment(_model(case, tab, ell, num), y, v)
+
+
+def with_drive(case, tab, ell, y, v, num):
+    """``y`` with the drive's entries when ``case.drive`` is "spring" and ``y`` is a film state; else ``y``."""
+    if case.drive != "spring" or y.shape[0] != 2 * num.n_cells + 1:
+        return y
+    return _augment(case, tab, ell, y, jnp.asarray(v, jnp.float64), num)
 
 
 @partial(jax.jit, static_argnames=("num",))
@@ -96,7 +152,7 @@ def _chunk(case, tab, ell, carry, xs, num):
         y1, st = jax.lax.cond((st[0] > 0.5) | (x["w_ex"] == 0.0), lambda: (y1, st),
                               lambda: _step_solve(model, x["v"], tr, y))
         sc, g1, o1 = _point_values(model, y1, x["v"])
-        res = model.block_norms(model.residual(y1, x["v"], tr), y1)
+        res = _residual_norms(model, y1, x["v"], tr)
         ok = st[0] > 0.5
         new = (y1, g1, g, o1, y, failed)
         carry = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), new, carry)
@@ -105,7 +161,7 @@ def _chunk(case, tab, ell, carry, xs, num):
 
     def skip(carry, x):
         y = carry[0]
-        sc = {k: jnp.zeros((), y.dtype) for k in (*SCALARS, "volume", "boundary_outflow")}
+        sc = {k: jnp.zeros((), y.dtype) for k in (*SCALARS, *EXTRA_SCALARS)}
         st = jnp.array([0.0, 0.0, jnp.inf])
         return carry, (y, st, jnp.full(3, jnp.inf), sc, carry[1], carry[3])
 

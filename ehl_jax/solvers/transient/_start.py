@@ -34,6 +34,21 @@ from ._scheme import (
 )
 
 
+def _check_state_shape(case, y, n: int) -> None:
+    """A state vector of a run on n cells: 2n + 1 entries (a film state), or 2n + 3 (with a spring drive's)."""
+    sizes = (2 * n + 1, 2 * n + 3) if case.drive == "spring" else (2 * n + 1,)
+    if y.shape not in [(m,) for m in sizes]:
+        raise ParameterError("initial", f"array of shape {y.shape}", "",
+                             " or ".join(f"a state vector of shape ({m},)" for m in sizes))
+
+
+def _film_remap(case, tab, ell, y, ell_old, num):
+    """Remap a (possibly driven) state to the grid of ``ell``; the drive's entries are kept."""
+    nf = 2 * num.n_cells + 1
+    yf = _remap(case, tab, ell, jnp.asarray(y)[:nf], _f64(ell_old), num)
+    return jnp.concatenate([yf, jnp.asarray(y)[nf:]])
+
+
 def _has_tracers(tree) -> bool:
     return any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(tree))
 
@@ -129,16 +144,17 @@ def _initial_state(case, tab, ell, num, initial, kin):
             raise ParameterError("initial", f"state on {initial.numerics.n_cells} cells", "",
                                  f"a state on this run's {n} cells (numerics.n_cells)")
         y = jnp.asarray(initial.state)
+        if y.shape[0] != 2 * n + 1 and case.drive != "spring":
+            y = y[: 2 * n + 1]  # a driven run's state continued with prescribed kinematics
         if not np.isclose(float(initial.ell), float(ell), rtol=1e-12):
-            y = _remap(case, tab, ell, y, _f64(initial.ell), num)
+            y = _film_remap(case, tab, ell, y, float(initial.ell), num)
         return y, float(initial.speed)
     if isinstance(initial, (int, float)) and not isinstance(initial, bool):
         if not (math.isfinite(initial) and initial > 0):
             raise ParameterError("initial", initial, "m", "a film thickness > 0")
         return _film_state(case, tab, ell, _f64(float(initial)), num), float(np.asarray(kin.v(0.0)))
     y = jnp.asarray(initial, dtype=jnp.float64)
-    if y.shape != (2 * n + 1,):
-        raise ParameterError("initial", f"array of shape {y.shape}", "", f"a state vector of shape ({2 * n + 1},)")
+    _check_state_shape(case, y, n)
     return y, float(np.asarray(kin.v(0.0)))
 
 

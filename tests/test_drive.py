@@ -1,0 +1,147 @@
+"""Rig compliance (``Case.drive = "spring"``): the flat pulled through a spring k with a moving mass m.
+
+Independent checks: the limit k → ∞ (the prescribed kinematics), the energy balance of the spring–mass–friction
+system (work of the drive = kinetic + spring energy + friction dissipation), the expected breakloose of a soft
+drive (later and higher than with prescribed kinematics), stick-slip at a constant drive speed, finite-difference
+gradients with respect to k and m, and the recovery of k from synthetic ramp data by ``ej.fit``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ehl_jax as ej
+
+NUM = ej.Numerics(n_cells=80)  # the transient modules' grid: the prescribed runs share their compiled program
+KIN = ej.AccelDecel(acceleration=0.1, v_max=0.05)
+T_END = 1.0
+
+
+@pytest.fixture(scope="module")
+def base():
+    case = ej.Case.preset("default")
+    return case, ej.tables(case)
+
+
+@pytest.fixture(scope="module")
+def prescribed(base):
+    case, tab = base
+    return ej.transient(case, KIN, T_END, numerics=NUM, tables=tab)
+
+
+def _trap(t, f):
+    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(t)))
+
+
+def energy_balance(r, case):
+    """(work of the drive, friction dissipation, Δ kinetic, Δ spring energy), J/m, from a run's time series."""
+    t, w = r.t, float(case.load)
+    k, m = float(case.drive_stiffness), float(case.drive_mass)
+    sig, vd = np.asarray(r.mu_drive), np.asarray(r.speed)
+    v, mu = np.asarray(r.sliding_speed), np.asarray(r.mu)
+    work = _trap(t, w * sig * vd)
+    dissipated = _trap(t, w * mu * np.abs(v))
+    kinetic = 0.5 * m * (v[-1] ** 2 - v[0] ** 2)
+    spring = 0.5 * ((w * sig[-1]) ** 2 - (w * sig[0]) ** 2) / k
+    return work, dissipated, kinetic, spring
+
+
+def test_drive_fields_validated():
+    c = ej.Case.preset("default")
+    for field, bad in (("drive_stiffness", 0.0), ("drive_stiffness", float("inf")), ("drive_mass", -1.0),
+                       ("creep_speed", 0.0)):
+        with pytest.raises(ej.ParameterError, match=field):
+            c.replace(drive="spring", **{field: bad})
+    with pytest.raises(ej.ParameterError, match="drive"):
+        c.replace(drive="elastic")
+    c.replace(drive_stiffness=0.0)  # unused with prescribed kinematics: not checked
+
+
+def test_spring_drive_limits_and_energy(base, prescribed):
+    """One compiled driven program serves the stiff and the soft drive (k and m are data)."""
+    case, tab = base
+    r0 = prescribed
+    # k → ∞ (massless): the prescribed kinematics, wherever the speed is far above the creep speed
+    stiff = ej.transient(case.replace(drive="spring", drive_stiffness=1e9), KIN, T_END, numerics=NUM, tables=tab,
+                         time_grid=r0.time_grid)
+    sel = r0.speed >= 1e-3
+    dmu = np.abs(np.asarray(stiff.mu) - np.asarray(r0.mu))[sel]
+    dv = np.abs(np.asarray(stiff.sliding_speed) - r0.speed)[sel] / r0.speed[sel]
+    assert dmu.max() <= 1e-4 * np.max(r0.mu), dmu.max()  # measured 5.6e-6 max μ at k = 1e9 N/m²
+    assert dv.max() <= 1e-3, dv.max()  # measured 1.0e-4
+    np.testing.assert_allclose(stiff.mu_drive[sel], stiff.mu[sel], rtol=1e-6)  # k s = F (massless)
+
+    # a soft drive with a mass: energy balance, and a breakloose peak later and higher than the prescribed one
+    soft_case = case.replace(drive="spring", drive_stiffness=1e5, drive_mass=1.0)
+    soft = ej.transient(soft_case, KIN, T_END, numerics=NUM, tables=tab)
+    work, dissipated, kinetic, spring = energy_balance(soft, soft_case)
+    assert abs(work - dissipated - kinetic - spring) <= 1e-3 * work, (work, dissipated, kinetic, spring)
+    sig = np.asarray(soft.mu_drive)
+    k0, k1 = int(np.argmax(r0.mu)), int(np.argmax(sig))
+    assert soft.t[k1] > r0.t[k0] + 0.002, (soft.t[k1], r0.t[k0])  # measured 0.098 s against 0.092 s
+    assert sig[k1] > 1.02 * float(r0.mu[k0]), (sig[k1], float(r0.mu[k0]))  # measured 0.2165 against 0.1991
+    # the flat lags the drive while the spring loads, then catches up
+    lag = np.asarray(soft.speed) - np.asarray(soft.sliding_speed)
+    assert lag[soft.t < soft.t[k1]].max() > 0.1 * KIN.v_max
+
+
+@pytest.mark.slow
+def test_stick_slip_at_constant_drive_speed(base):
+    """A soft, heavy drive at 5 mm/s: the flat sticks, breaks loose, overshoots the drive speed many times over,
+    and sticks again (the mixed-regime friction falls with speed)."""
+    case, tab = base
+    c = case.replace(drive="spring", drive_stiffness=3e3, drive_mass=1.0)
+    vd = 5e-3
+    r = ej.transient(c, ej.Constant(vd), 2.0, numerics=NUM, tables=tab)
+    v = np.asarray(r.sliding_speed)
+    slip = np.flatnonzero(v > 2.0 * vd)
+    assert slip.size, v.max()
+    first = slip[0]
+    assert v.max() > 10.0 * vd  # measured 20.7
+    assert np.min(np.abs(v[first:])) < 0.05 * vd  # sticks again (measured at 1.55 s after the slip at 1.34 s)
+    assert np.all(np.abs(v[: first // 2]) < 0.2 * vd)  # loading phase: the flat creeps
+    work, dissipated, kinetic, spring = energy_balance(r, c)
+    assert abs(work - dissipated - kinetic - spring) <= 1e-3 * work
+
+
+@pytest.mark.slow
+def test_drive_gradients_match_finite_differences(base):
+    """Reverse mode (the compiled march's discrete adjoint) and forward mode (the Python engine) of ∫μ_drive dt
+    with respect to ln k and ln m, against central differences on the same grids."""
+    import jax
+    import jax.numpy as jnp
+
+    case, tab = base
+    c = case.replace(drive="spring", drive_stiffness=1e5, drive_mass=1.0)
+    r = ej.transient(c, KIN, T_END, numerics=NUM, tables=tab)
+    tg, ell = r.time_grid, r.ell
+
+    def f(z, engine):
+        cc = c.replace(drive_stiffness=jnp.exp(z[0]), drive_mass=jnp.exp(z[1]))
+        rr = ej.transient(cc, KIN, T_END, numerics=NUM, tables=tab, time_grid=tg, length_scale=ell,
+                          error_check=False, engine=engine)
+        t = jnp.asarray(rr.t)
+        return jnp.sum(0.5 * (rr.mu_drive[1:] + rr.mu_drive[:-1]) * jnp.diff(t))
+
+    z = jnp.array([np.log(1e5), 0.0])
+    g_rev = np.asarray(jax.grad(f)(z, "graph"))
+    h = 1e-4
+    fd = np.array([(float(f(z + h * e, "graph")) - float(f(z - h * e, "graph"))) / (2 * h) for e in np.eye(2)])
+    np.testing.assert_allclose(g_rev, fd, rtol=1e-4, atol=1e-9 * np.max(np.abs(fd)))
+    _, g_fwd = jax.jvp(lambda zz: f(zz, "python"), (z,), (jnp.array([1.0, 0.0]),))
+    np.testing.assert_allclose(float(g_fwd), fd[0], rtol=1e-4)
+
+
+@pytest.mark.slow
+def test_fit_recovers_drive_stiffness(base):
+    """Synthetic ramp data from a drive of k = 1e5 N/m²: ``ej.fit`` from k = 3e5 recovers it."""
+    case, tab = base
+    truth = case.replace(drive="spring", drive_stiffness=1e5, drive_mass=1.0)
+    r = ej.transient(truth, KIN, T_END, numerics=NUM, tables=tab)
+    t = np.linspace(0.01, 0.6, 40)
+    mu = np.interp(t, r.t, np.abs(np.asarray(r.mu_drive)))
+    data = ej.TimeSeriesData(time=t, speed=np.asarray(KIN.v(t)), mu=mu, name="synthetic arm force")
+    res = ej.fit(truth.replace(drive_stiffness=3e5), data, params=("drive_stiffness",), numerics=NUM, tables=tab,
+                 progress=False)
+    assert abs(float(res.case.drive_stiffness) / 1e5 - 1.0) < 0.01, res.case.drive_stiffness
