@@ -130,7 +130,7 @@ def test_psd_csv(tmp_path):
 def test_case_is_a_pytree_of_differentiable_leaves():
     c = Case.preset("default")
     leaves = jax.tree_util.tree_leaves(c)
-    assert len(leaves) == len(FIELDS) == 21  # every numeric field, and nothing static
+    assert len(leaves) == len(FIELDS) == 24  # every numeric field, and nothing static
     g = jax.grad(lambda c: c.e_star * c.h_rms)(c)
     assert g.youngs_modulus == pytest.approx(c.h_rms / (1 - 0.25))
     assert g.h_rms == pytest.approx(c.e_star)

@@ -79,8 +79,8 @@ def test_spring_drive_limits_and_energy(base, prescribed):
     assert abs(work - dissipated - kinetic - spring) <= 1e-3 * work, (work, dissipated, kinetic, spring)
     sig = np.asarray(soft.mu_drive)
     k0, k1 = int(np.argmax(r0.mu)), int(np.argmax(sig))
-    assert soft.t[k1] > r0.t[k0] + 0.002, (soft.t[k1], r0.t[k0])  # measured 0.098 s against 0.092 s
-    assert sig[k1] > 1.02 * float(r0.mu[k0]), (sig[k1], float(r0.mu[k0]))  # measured 0.2165 against 0.1991
+    assert soft.t[k1] > r0.t[k0] + 0.002, (soft.t[k1], r0.t[k0])  # measured 0.102 s against 0.092 s
+    assert sig[k1] > 1.02 * float(r0.mu[k0]), (sig[k1], float(r0.mu[k0]))  # measured 0.2168 against 0.1991
     # the flat lags the drive while the spring loads, then catches up
     lag = np.asarray(soft.speed) - np.asarray(soft.sliding_speed)
     assert lag[soft.t < soft.t[k1]].max() > 0.1 * KIN.v_max

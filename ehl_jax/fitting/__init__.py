@@ -11,8 +11,9 @@ from .data import (
     write_rig_csv,
 )
 from .design import Constraint, DesignResult, optimize_design
-from .fit import DIFF_FIELDS, FitResult, FitWarning, fit, model_stribeck, stribeck_jvp, timeseries_jvp
+from .fit import FitResult, FitWarning, fit
 from .grad import grad, value_and_grad
+from .model import DIFF_FIELDS, model_stribeck, stribeck_jvp, timeseries_jvp
 
 __all__ = [
     "Constraint",

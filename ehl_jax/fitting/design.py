@@ -18,7 +18,7 @@ Objective (``objective=``): ``"peak_mu"`` — a smooth maximum of μ over the sp
 speeds), so it captures the boundary plateau and the mixed-regime peak alike; ``"mean_mu"`` — the mean of μ over the
 (log-spaced) speeds; ``"breakloose"`` — the smooth peak of μ(t) of a ramp start-up from rest, sampled at uniform
 times (a plain transient run and one forward-mode differentiated run per evaluation; needs ``ramp=``); or any
-JAX-traceable callable of the dict of steady observables over the speeds (:data:`ehl_jax.fitting.fit.OUTPUTS`,
+JAX-traceable callable of the dict of steady observables over the speeds (:data:`ehl_jax.fitting.model.OUTPUTS`,
 each an array over ``speeds``).
 
 Constraints: :class:`Constraint` (quantity at a speed, ``">="`` or ``"<="`` a limit) — imposed exactly by SLSQP
@@ -41,14 +41,15 @@ from .. import _config  # noqa: F401
 from ..case import FIELDS
 from ..errors import ConvergenceError, ParameterError
 from ..line_contact.grid import Numerics
-from .fit import LINEAR_FIELDS, OUTPUTS, _progress, _table, check_params, stribeck_jvp
+from ._optimizers import _progress
+from .model import LINEAR_FIELDS, OUTPUTS, _table, check_params, stribeck_jvp
 
 __all__ = ["Constraint", "DesignResult", "describe_objective", "optimize_design", "regime", "smooth_peak"]
 
 
 @dataclass(frozen=True)
 class Constraint:
-    """``quantity`` (one of :data:`~ehl_jax.fitting.fit.OUTPUTS`, e.g. "min_gap" in m) at sliding ``speed`` (m/s)
+    """``quantity`` (one of :data:`~ehl_jax.fitting.model.OUTPUTS`, e.g. "min_gap" in m) at sliding ``speed`` (m/s)
     must be ``op`` (">=" or "<=") ``limit`` (SI)."""
 
     quantity: str

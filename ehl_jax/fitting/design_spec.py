@@ -63,7 +63,7 @@ def read_design_spec(path) -> DesignSpec:
     from ..io import parse_speeds
     from ..kinematics import parse_kinematics
     from .design import Constraint
-    from .fit import check_params
+    from .model import check_params
 
     path = Path(path)
     data = read_spec_file(path, "design", TOP_KEYS)

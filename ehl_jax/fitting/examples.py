@@ -39,7 +39,7 @@ def make_examples(out_dir=None, cells: int | None = None) -> list[Path]:
     import ehl_jax as ej
 
     from ..io import atomic_write_text
-    from .fit import model_stribeck
+    from .model import model_stribeck
 
     out = Path(out_dir) if out_dir is not None else Path(__file__).resolve().parent.parent / "data"
     num = ej.Numerics() if cells is None else ej.Numerics(n_cells=cells)
