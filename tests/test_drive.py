@@ -145,3 +145,25 @@ def test_fit_recovers_drive_stiffness(base):
     res = ej.fit(truth.replace(drive_stiffness=3e5), data, params=("drive_stiffness",), numerics=NUM, tables=tab,
                  progress=False)
     assert abs(float(res.case.drive_stiffness) / 1e5 - 1.0) < 0.01, res.case.drive_stiffness
+
+
+def test_drive_columns_and_toml_round_trip(tmp_path):
+    """A spring-driven case reads back from TOML with its drive, and its transient.csv gains the drive's columns."""
+    from types import SimpleNamespace
+
+    from ehl_jax.cli.transient import DRIVE_COLUMNS, TRANSIENT_COLUMNS, transient_columns, transient_rows
+
+    c = ej.Case.preset("default").replace(drive="spring", drive_stiffness=2.5e6, drive_mass=0.3, creep_speed=1e-5)
+    path = tmp_path / "rig.toml"
+    path.write_text(c.to_toml())
+    back = ej.Case.from_toml(path)
+    assert back.drive == "spring"
+    assert (back.drive_stiffness, back.drive_mass, back.creep_speed) == (2.5e6, 0.3, 1e-5)
+    n = 3
+    arrays = {k: np.arange(n, dtype=float) for k in ("t", "speed", "mu", "mu_contact", "mu_fluid", "solid_load_ratio",
+                                                    "contact_area_ratio", "min_gap", "sliding_speed", "mu_drive")}
+    driven = SimpleNamespace(case=c, **arrays)
+    assert transient_columns(driven) == TRANSIENT_COLUMNS + DRIVE_COLUMNS
+    assert set(transient_rows(driven)) == set(TRANSIENT_COLUMNS + DRIVE_COLUMNS)
+    plain = SimpleNamespace(case=ej.Case.preset("default"), **arrays)
+    assert transient_columns(plain) == TRANSIENT_COLUMNS
