@@ -18,7 +18,8 @@ from ..errors import InputFileError, ParameterError
 from ._run import ERROR_CHARS, PENDING
 
 UNITS = {"speed": "m/s", "time": "s", "mu": "-", "mu_contact": "-", "mu_fluid": "-", "solid_load_ratio": "-",
-         "contact_width": "m", "contact_area_ratio": "-", "min_gap": "m", "central_gap": "m", "u0": "m"}
+         "contact_width": "m", "contact_area_ratio": "-", "min_gap": "m", "central_gap": "m", "u0": "m",
+         "sliding_speed": "m/s", "mu_drive": "-"}
 
 
 def skeleton(task, params: dict, meta: dict, chunk: int):

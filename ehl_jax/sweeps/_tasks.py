@@ -21,7 +21,9 @@ from ..line_contact.grid import Numerics
 #: observables of a Stribeck task, over speed (units as in StribeckResult)
 STRIBECK_OUTPUTS = SCALARS
 #: observables of a transient task, over time
-TRANSIENT_OUTPUTS = ("speed", *SCALARS)
+#: the flat's sliding speed (m/s) and the drive's force over the load come last: they differ from ``speed`` and
+#: ``mu`` only with a spring drive (``Case.drive = "spring"``)
+TRANSIENT_OUTPUTS = ("speed", *SCALARS, "sliding_speed", "mu_drive")
 
 
 def _stribeck_one(case, tab, speeds, num: Numerics):
@@ -88,8 +90,8 @@ class StribeckTask:
 class TransientTask:
     """A transient run under ``kinematics`` (an :mod:`ehl_jax.kinematics` object or SPEC string) from the dry start
     to ``t_end`` (s), reported at ``times`` points evenly spaced on [0, t_end] (linear interpolation of the
-    adaptive run: every case on one shared time grid). Outputs (case, time): ``speed`` (m/s) and the Stribeck
-    observables. Each case's run is the compiled march (``engine="graph"``) with at most ``max_steps`` steps.
+    adaptive run: every case on one shared time grid). Outputs (case, time): ``speed`` (m/s), the Stribeck
+    observables, ``sliding_speed`` (m/s) and ``mu_drive`` (the spring force over the load with a spring drive). Each case's run is the compiled march (``engine="graph"``) with at most ``max_steps`` steps.
     """
 
     kinematics: Any
