@@ -207,12 +207,16 @@ class AccelDecel(Kinematics):
         mag = jnp.where(t <= tp, self.acceleration * t, jnp.abs(self.v_max) - self.acceleration * (t - tp))
         return jnp.sign(self.v_max) * jnp.clip(mag, 0.0, jnp.abs(self.v_max))
 
+    def _t_peak_concrete(self) -> float:
+        """t_peak from the concrete fields (numpy: also inside a jit trace, where jnp would make it a tracer)."""
+        return abs(_f(self.v_max)) / _f(self.acceleration)
+
     def breakpoints(self, t_end):
-        tp = _f(self.t_peak)
+        tp = self._t_peak_concrete()
         return _clip([tp, 2 * tp], t_end)
 
     def natural_end(self):
-        return 2.0 * _f(self.t_peak), "back at rest (2 |v_max| / acceleration)"
+        return 2.0 * self._t_peak_concrete(), "back at rest (2 |v_max| / acceleration)"
 
 
 class Piecewise(Kinematics):
@@ -336,7 +340,7 @@ def canonical(k: Kinematics) -> Kinematics:
         V, t0, t1, t2, t3 = (_f(x) for x in (k.v_max, k.t0, k.t1, k.t2, k.t3))
         return _Canonical(zero, zero, zero, _padded([0.0, t0, t1, t2, t3, t3 + t0], [0.0, V, V, 0.0, 0.0, V]))
     if isinstance(k, AccelDecel):
-        tp, V = _f(k.t_peak), _f(k.v_max)
+        tp, V = k._t_peak_concrete(), _f(k.v_max)
         return _Canonical(zero, zero, zero, _padded([0.0, tp, 2 * tp], [0.0, V, 0.0]))
     if isinstance(k, Piecewise):
         return _Canonical(zero, zero, zero, _padded(np.asarray(k.times), np.asarray(k.speeds)))

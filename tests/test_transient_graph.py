@@ -15,7 +15,7 @@ import pytest
 
 import ehl_jax as ej
 from ehl_jax.errors import ParameterError
-from ehl_jax.kinematics import Constant, Sinus
+from ehl_jax.kinematics import AccelDecel, Constant, Sinus
 from ehl_jax.solvers.transient import transient
 
 NUM = ej.Numerics(n_cells=80)
@@ -80,3 +80,22 @@ def test_graph_step_that_cannot_converge_is_reported():
     info = e.value.info
     assert 0 < info["time"] <= 0.02 and info["speed"] == 0.0 and len(info["residuals"]) == 3
     assert np.all(np.isfinite(info["residuals"]))
+
+
+def test_ramp_nodes_are_found_inside_a_jit_trace():
+    """The time nodes of an accelerate–decelerate ramp (its corners) come from its concrete fields also while
+    ``jax.jit`` traces the run (there jnp arithmetic on them would give tracers, and the nodes must be numbers)."""
+    from ehl_jax.kinematics import canonical
+
+    kin = AccelDecel(acceleration=0.1, v_max=-0.05)
+    seen = {}
+
+    def f(x):
+        seen["bp"] = kin.breakpoints(2.0)
+        seen["end"] = kin.natural_end()[0]
+        return canonical(kin).v(x)
+
+    v = jax.jit(f)(0.25)
+    np.testing.assert_allclose(seen["bp"], [0.0, 0.5, 1.0])
+    assert seen["end"] == pytest.approx(1.0)
+    np.testing.assert_allclose(float(v), -0.025)

@@ -62,6 +62,12 @@ def cap_dt_max(case, dt_max, t_end: float, n_min: int):
     return min(float(dt_max) if dt_max is not None else t_end / n_min, cap)
 
 
+def oscillator_step(case):
+    """2π(m/k)^½/STEPS_PER_PERIOD (s; +inf for a massless drive), traceable (the compiled march's largest step)."""
+    m, k = jnp.asarray(case.drive_mass, jnp.float64), jnp.asarray(case.drive_stiffness, jnp.float64)
+    return jnp.where(m > 0.0, 2.0 * jnp.pi * jnp.sqrt(jnp.maximum(m, 0.0) / k) / STEPS_PER_PERIOD, jnp.inf)
+
+
 def is_driven(model: Model, y) -> bool:
     """Whether the state ``y`` carries the drive's two entries (static: from the shape)."""
     return y.shape[0] == 2 * model.n + 1 + N_DRIVE

@@ -32,6 +32,7 @@ from ._compiled import (
     resume_of,
     start,
 )
+from ._drive import oscillator_step
 from ._grid import (
     C_START,
     GAP_FLOOR,
@@ -171,6 +172,8 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
         gap_floor=GAP_FLOOR * case.h_rms, mu_ref=MU_FLOOR, dt_prev=0.0, startup=float(_startup(method)),
         restart=1.0, limit=float(min(limit, size)),
     )
+    if case.drive == "spring" and not given:  # traced drive fields too (jax.jit, jax.vmap over k or m)
+        ctrl["dt_max"] = jnp.minimum(ctrl["dt_max"], oscillator_step(case))
     ctrl = {k: jax.lax.stop_gradient(jnp.asarray(v, jnp.float64)) for k, v in ctrl.items()}
 
     if progress is None:
