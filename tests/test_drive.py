@@ -167,3 +167,26 @@ def test_drive_columns_and_toml_round_trip(tmp_path):
     assert set(transient_rows(driven)) == set(TRANSIENT_COLUMNS + DRIVE_COLUMNS)
     plain = SimpleNamespace(case=ej.Case.preset("default"), **arrays)
     assert transient_columns(plain) == TRANSIENT_COLUMNS
+
+
+@pytest.mark.slow
+def test_jit_vmap_over_the_drive_stiffness_matches_the_concrete_runs(base):
+    """A design map over the arm's stiffness: ``jax.jit(jax.vmap(...))`` of driven runs (the oscillator step cap
+    traced) equals each concrete run (measured: 1e-15)."""
+    import jax
+    import jax.numpy as jnp
+
+    case, tab = base
+    c = case.replace(drive="spring", drive_mass=1.0)
+    ks = (1e5, 3e5)
+    refs = [ej.transient(c.replace(drive_stiffness=k), KIN, 0.3, numerics=NUM, tables=tab, error_check=False)
+            for k in ks]
+    run = jax.jit(jax.vmap(lambda k: ej.transient(c.replace(drive_stiffness=k), KIN, 0.3, numerics=NUM, tables=tab,
+                                                  max_steps=1024)))
+    b = run(jnp.asarray(ks))
+    for i, r in enumerate(refs):
+        n = int(b.n_points[i])
+        assert n == r.t.size
+        np.testing.assert_allclose(np.asarray(b.mu_drive[i, :n]), np.asarray(r.mu_drive), rtol=1e-10, atol=1e-13)
+        np.testing.assert_allclose(np.asarray(b.sliding_speed[i, :n]), np.asarray(r.sliding_speed), rtol=1e-10,
+                                   atol=1e-13)
