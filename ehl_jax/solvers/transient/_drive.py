@@ -103,12 +103,11 @@ def augment(model: Model, y_film, v):
     return jnp.concatenate([y_film, jnp.stack([v / V_SCALE, force_ratio(model, y_film, v)])])
 
 
-def rates(model: Model, y, v_drive):
+def rates(model: Model, y, v_drive, fw):
     """The drive's entries of the gap and outflow vectors: (v/V, k s/w) and their rates
-    ((k s − F)/w, (v_d − v)/V) (the right-hand sides of the two equations, scaled)."""
-    yf, v = film_part(model, y), sliding_speed(model, y)
-    fw = force_ratio(model, yf, v)
-    sig = y[2 * model.n + 2]
+    ((k s − F)/w, (v_d − v)/V) (the right-hand sides of the two equations, scaled); ``fw`` = F/w of the state
+    (:func:`force_ratio`)."""
+    v, sig = sliding_speed(model, y), y[2 * model.n + 2]
     return jnp.stack([v / V_SCALE, sig]), jnp.stack([sig - fw, (v_drive - v) / V_SCALE])
 
 
@@ -134,10 +133,11 @@ def linear_solver(model: Model, v_drive, tr: Transient):
     c, n = model.ct.case, model.n
     trf = film_transient(model, tr)
     th, dt, w = tr.theta, tr.dt, c.load
+    _, fsolve = model.linear_solver(jnp.zeros(()), trf)  # the film's solve applies its factors: no v of its own
 
     def factor(y):
         yf, v = film_part(model, y), sliding_speed(model, y)
-        ffac, fsolve = model.linear_solver(v, trf)
+        ffac, _ = model.linear_solver(v, trf)
         f = ffac(yf)
         _, a = jax.jvp(lambda vv: model.residual(yf, vv, trf), (v,), (jnp.ones_like(v),))
         Ja = fsolve(f, V_SCALE * a)
@@ -148,7 +148,6 @@ def linear_solver(model: Model, v_drive, tr: Transient):
         return dict(f=f, Ja=Ja, c=th * crow, s=jnp.stack([s00, s01, s10, s11]))
 
     def solve(F, b):
-        _, fsolve = model.linear_solver(jnp.zeros(()), trf)
         nf = 2 * n + 1
         x0 = fsolve(F["f"], b[:nf])
         e0, e1 = b[nf] - jnp.dot(F["c"], x0), b[nf + 1]

@@ -87,7 +87,7 @@ def _point_values(model: Model, y, v):
     sc["sliding_speed"] = jnp.asarray(vs, y.dtype)
     gap = F["gap"]
     if _drive.is_driven(model, y):
-        z, rate = _drive.rates(model, y, v)
+        z, rate = _drive.rates(model, y, v, obs["force_ratio"])
         sc["mu_drive"] = z[1]
         gap, out = jnp.concatenate([gap, z]), jnp.concatenate([out, rate])
     else:
