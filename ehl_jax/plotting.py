@@ -212,6 +212,8 @@ def plot_transient(results: Sequence[tuple[str, object]], path, window=None, tit
         ax.grid(True, which="both", alpha=0.3)
     axes[-1].set_xlabel("time $t$ (s)")
     axes[1].legend(fontsize="small")
+    if any(getattr(getattr(r, "case", None), "drive", "prescribed") == "spring" for _, r in results):
+        axes[0].legend(fontsize="small")  # the drive's speed and the flat's
     if title:
         fig.suptitle(title)
     fig.tight_layout()
