@@ -85,6 +85,18 @@ def test_spring_drive_limits_and_energy(base, prescribed):
     lag = np.asarray(soft.speed) - np.asarray(soft.sliding_speed)
     assert lag[soft.t < soft.t[k1]].max() > 0.1 * KIN.v_max
 
+    # chaining: a driven run's final state continues with prescribed kinematics (the drive's entries dropped), and a
+    # prescribed run's final state starts a driven one (the spring in equilibrium with the friction)
+    n = NUM.n_cells
+    on = ej.transient(case, ej.Constant(0.0), 0.02, initial=soft, numerics=NUM, tables=tab, error_check=False)
+    assert on.states.shape[1] == 2 * n + 1 and soft.states.shape[1] == 2 * n + 3
+    assert float(on.min_gap[0]) == pytest.approx(float(soft.min_gap[-1]), rel=1e-12)
+    pulled = ej.transient(soft_case, ej.Constant(0.01), 0.02, initial=r0, numerics=NUM, tables=tab,
+                          error_check=False)
+    assert pulled.states.shape[1] == 2 * n + 3
+    assert float(pulled.sliding_speed[0]) == 0.0 and float(pulled.sliding_speed[-1]) > 0.0
+    assert float(pulled.min_gap[0]) == pytest.approx(float(r0.min_gap[-1]), rel=1e-12)
+
 
 @pytest.mark.slow
 def test_stick_slip_at_constant_drive_speed(base):

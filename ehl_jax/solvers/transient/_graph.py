@@ -101,7 +101,10 @@ def _initial_traced(case, tab, ell, num, initial, kin):
         return _film_state(case, tab, ell, _f64(float(initial)), num), _v0(kin)
     if isinstance(initial, (TransientResult, TransientState)):
         st = initial.final if isinstance(initial, TransientResult) else initial
-        return jnp.asarray(st.state), float(st.speed)
+        y = jnp.asarray(st.state)
+        if case.drive != "spring":
+            y = y[: 2 * n + 1]  # a driven run's state continued with prescribed kinematics
+        return y, float(st.speed)
     y = jnp.asarray(initial, dtype=jnp.float64)
     _check_state_shape(case, y, n)
     return y, _v0(kin)
