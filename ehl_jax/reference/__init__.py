@@ -7,9 +7,10 @@ literature's reduced modulus is E′ = 2E*. Modules:
 * :mod:`.hertz` — dry Hertz line contact (a, p_H, p(x), gap and log-kernel displacement).
 * :mod:`.rigid` — rigid cylinder, isoviscous, fully flooded (Martin problem): load, film, pressure, friction,
   Reynolds (Swift–Stieber) and half-Sommerfeld conditions; constants C_R = 4.894968, C_HS = 4.
-* :mod:`.soft_ehl` — smooth isoviscous-elastic (soft-EHL) film thickness: an independent numerical reference
-  solver, its tabulated results for all speeds, the IE asymptote, and literature formulas with their
-  verification status.
+* :mod:`.soft_ehl` — smooth isoviscous-elastic (soft-EHL) film thickness: the tabulated results of the numerical
+  reference solver for all speeds, the IE asymptote, and literature formulas with their verification status;
+  :mod:`.soft_ehl_solver` — that independent numerical solver; :mod:`._ehl_groups` — the dimensionless groups
+  both use.
 * :mod:`.squeeze` — squeeze films: rigid cylinder and parallel strip, constant-load closed forms.
 """
 
