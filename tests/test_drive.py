@@ -202,3 +202,24 @@ def test_jit_vmap_over_the_drive_stiffness_matches_the_concrete_runs(base):
         np.testing.assert_allclose(np.asarray(b.mu_drive[i, :n]), np.asarray(r.mu_drive), rtol=1e-10, atol=1e-13)
         np.testing.assert_allclose(np.asarray(b.sliding_speed[i, :n]), np.asarray(r.sliding_speed), rtol=1e-10,
                                    atol=1e-13)
+
+
+def test_boundary_slip_is_the_harmonic_oscillator(base):
+    """Closed form: with a friction force F0 that does not depend on the speed (boundary lubrication: a thin
+    lubricant, η = 1e-4 Pa·s, at 1 mm/s), m dv/dt = k s − F0 and ds/dt = v_d − v give, from the breakloose (v = 0,
+    k s = F0), v = v_d (1 − cos ωt) with ω = (k/m)^½: the flat oscillates between 0 and 2 v_d with the period
+    2π(m/k)^½ (measured: 0.019878 s against 0.019869 s, v between 0.03 and 1.97 v_d — the small fluid shear damps)."""
+    case, tab = base
+    k, m, vd = 1e5, 1.0, 1e-3
+    c = case.replace(viscosity=1e-4, drive="spring", drive_stiffness=k, drive_mass=m)
+    r = ej.transient(c, ej.Constant(vd), 0.3, numerics=NUM, tables=tab, dt_max=2e-4, error_check=False)
+    t, v, mu = r.t, np.asarray(r.sliding_speed), np.asarray(r.mu)
+    slip = int(np.flatnonzero(v > 0.5 * vd)[0])
+    assert np.ptp(mu[slip:]) < 1e-3 * mu[slip]  # the premise: friction independent of the speed
+    d = v - vd
+    up = np.flatnonzero((d[:-1] < 0) & (d[1:] >= 0) & (t[1:] > t[slip]))
+    crossings = t[up] - d[up] * (t[up + 1] - t[up]) / (d[up + 1] - d[up])
+    assert crossings.size >= 5
+    np.testing.assert_allclose(np.diff(crossings), 2 * np.pi * np.sqrt(m / k), rtol=2e-3)
+    assert v[slip:].max() == pytest.approx(2 * vd, rel=0.03)
+    assert v[slip + 5 :].min() < 0.1 * vd
