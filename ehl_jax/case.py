@@ -269,6 +269,16 @@ class Case(eqx.Module):
         """Use a tabulated spectrum; h_rms is set to its h_rms (change it later to rescale C)."""
         return dataclasses.replace(self, psd=psd, h_rms=psd.h_rms)
 
+    def with_drive(self, stiffness, mass=0.0, length=None, creep_speed=None) -> "Case":
+        """A spring drive (``drive="spring"``, rig compliance): ``stiffness`` k and ``mass`` m of the arm per unit
+        contact length (N/m², kg/m) or, with the contact ``length`` L (m), the rig's totals (N/m, kg), divided by L
+        here; ``creep_speed`` (m/s) optional."""
+        if length is not None:
+            check_positive("length", length, "m")
+            stiffness, mass = stiffness / length, mass / length
+        extra = {} if creep_speed is None else {"creep_speed": creep_speed}
+        return self.replace(drive="spring", drive_stiffness=stiffness, drive_mass=mass, **extra)
+
     @classmethod
     def preset(cls, name: str) -> "Case":
         """A named parameter set of the seed paper (see :data:`ehl_jax.presets.PRESETS`)."""

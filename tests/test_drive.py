@@ -56,6 +56,11 @@ def test_drive_fields_validated():
     with pytest.raises(ej.ParameterError, match="drive"):
         c.replace(drive="elastic")
     c.replace(drive_stiffness=0.0)  # unused with prescribed kinematics: not checked
+    # a rig's totals over its contact length: the IFAS o-ring segment, L = 4 cm
+    arm = c.with_drive(1e5, 0.5, length=0.04)
+    assert (arm.drive, arm.drive_stiffness, arm.drive_mass) == ("spring", pytest.approx(2.5e6), pytest.approx(12.5))
+    with pytest.raises(ej.ParameterError, match="length"):
+        c.with_drive(1e5, length=0.0)
 
 
 def test_spring_drive_limits_and_energy(base, prescribed):
