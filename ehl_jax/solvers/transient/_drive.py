@@ -23,7 +23,9 @@ is a modelling choice [D], not the seed's; results below v ≈ 10 v_c depend on 
 model (flow and friction factors, rheology, cavitation) is the prescribed-kinematics model at the speed v.
 
 Sources: the spring–mass–friction oscillator is the standard model of stick-slip in a compliant tribometer
-(e.g. Rabinowicz; Persson, *Sliding Friction*, ch. 13); the coupling to the film model is derived here [D].
+(Rabinowicz, *Friction and Wear of Materials*; Persson, *Sliding Friction*, on stick-slip); its coupling to the
+film model is derived here [D]. Checked against the closed-form oscillator, the energy balance and the limit
+k → ∞ (tests/test_drive.py).
 """
 
 from __future__ import annotations
