@@ -55,12 +55,11 @@ def cap_dt_max(case, dt_max, t_end: float, n_min: int):
     if case.drive != "spring":
         return dt_max
     try:
-        m, k = float(case.drive_mass), float(case.drive_stiffness)
+        cap = float(oscillator_step(case))
     except (TypeError, jax.errors.ConcretizationTypeError):
         return dt_max
-    if m <= 0.0:
+    if not math.isfinite(cap):  # massless
         return dt_max
-    cap = 2.0 * math.pi * math.sqrt(m / k) / STEPS_PER_PERIOD
     return min(float(dt_max) if dt_max is not None else t_end / n_min, cap)
 
 
