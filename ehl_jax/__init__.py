@@ -7,12 +7,20 @@ factors, friction factors, for steady Stribeck curves and transients. float64 th
 
 from . import _config  # noqa: F401
 from .case import Case
-from .errors import ConvergenceError, EhlError, InputFileError, ParameterError, ValidityWarning
+from .errors import (
+    ConvergenceError,
+    ConvergenceWarning,
+    EhlError,
+    InputFileError,
+    ParameterError,
+    ValidityWarning,
+)
 from .fitting import grad, value_and_grad
 from .kinematics import AccelDecel, Constant, MultiRamp, Piecewise, Sinus, parse_kinematics
 from .line_contact.grid import Numerics
 from .presets import PRESETS
 from .roughness import SelfAffine, Tabulated, fit_self_affine, from_topography, load_psd_csv
+from .solvers.status import RESULTS
 from .solvers.steady import SteadyState, StribeckResult, steady, stribeck
 from .solvers.transient import TransientResult, TransientState, refine_grid, time_grid, transient
 from .tabulate import CaseTables, tables
@@ -22,17 +30,28 @@ __version__ = "0.1.0"
 __all__ = [
     "Case", "PRESETS", "Numerics", "SelfAffine", "Tabulated", "from_topography", "fit_self_affine",
     "load_psd_csv",
-    "tables", "CaseTables", "steady", "stribeck", "SteadyState", "StribeckResult",
+    "tables", "CaseTables", "steady", "stribeck", "SteadyState", "StribeckResult", "RESULTS",
     "grad", "value_and_grad", "transient", "TransientResult", "TransientState", "time_grid", "refine_grid",
     "Sinus", "MultiRamp", "AccelDecel", "Piecewise", "Constant", "parse_kinematics",
-    "EhlError", "ParameterError", "InputFileError", "ConvergenceError", "ValidityWarning", "__version__",
+    "EhlError", "ParameterError", "InputFileError", "ConvergenceError", "ConvergenceWarning", "ValidityWarning",
+    "__version__",
 ]
 
 # fitting to rig data and gradient-based design
-from .fitting import FitResult, FitWarning, RigData, StribeckData, TimeSeriesData, fit, load_rig_data  # noqa: E402
+from .fitting import (  # noqa: E402
+    FitResult,
+    FitWarning,
+    LevenbergMarquardt,
+    OptaxDescent,
+    RigData,
+    StribeckData,
+    TimeSeriesData,
+    fit,
+    load_rig_data,
+)
 from .fitting.design import Constraint, DesignResult, optimize_design  # noqa: E402
 
-__all__ += ["fit", "FitResult", "FitWarning", "load_rig_data", "RigData", "StribeckData", "TimeSeriesData",
+__all__ += ["fit", "FitResult", "FitWarning", "LevenbergMarquardt", "OptaxDescent", "load_rig_data", "RigData", "StribeckData", "TimeSeriesData",
             "optimize_design", "Constraint", "DesignResult"]
 
 # design maps at scale: one task over many cases

@@ -42,6 +42,11 @@ class ValidityWarning(UserWarning):
     """Valid input for which the model's assumptions are stretched (e.g. a contact of a few asperities)."""
 
 
+class ConvergenceWarning(UserWarning):
+    """A solve finished only through a fallback that changes the numerical method (e.g. a Crank–Nicolson transient
+    that went on with BDF2 where a step would not converge); the message says where and what was used."""
+
+
 def check_positive(name: str, value, unit: str, allow_zero: bool = False) -> None:
     """Raise ParameterError unless value is a finite number > 0 (or >= 0)."""
     try:

@@ -237,6 +237,8 @@ def test_unconverged_speeds_are_a_status_with_throw_false(tab, monkeypatch):
     cv = np.asarray(r.converged)
     assert not cv[7] and cv.sum() == 59 and len(r.failures) == 1 and f"{v[7]:.6g}" in r.failures[0]
     assert r[7].converged == cv[7]
+    codes = np.asarray(r.result._value)  # the same as RESULTS codes: newton_failed at speed 7 only
+    assert codes[7] == ej.RESULTS.newton_failed._value and np.all(np.delete(codes, 7) == ej.RESULTS.successful._value)
 
 
 # -- fitting --------------------------------------------------------------------------------------------------
@@ -317,6 +319,10 @@ def test_poor_fit_and_grid_error_warnings(tab, truth_curve):
     res = ej.fit(TRUTH, good, ("tau_contact", "h_rms"), numerics=NUM, tables=tab, max_iter=2, progress=False,
                  grid_check=False)
     assert not any("poor" in w for w in res.warnings)
+    # the optimiser as an object: the same iterations as its shorthand "lm" with max_iter=2
+    obj = ej.fit(TRUTH, good, ("tau_contact", "h_rms"), numerics=NUM, tables=tab, progress=False, grid_check=False,
+                 method=ej.LevenbergMarquardt(max_iter=2))
+    assert obj.method == "lm" and obj.iterations == res.iterations and obj.values == res.values
 
 
 def test_fit_figure_draws_the_model_on_a_dense_grid(tmp_path, tab, truth_curve, monkeypatch):
@@ -380,6 +386,15 @@ def test_optax_method_lowers_the_loss(tab, truth_curve):
     res = ej.fit(TRUTH.replace(tau_contact=1.3e6), data, ("tau_contact", "h_rms"), method="optax", max_iter=6,
                  numerics=NUM, tables=tab, progress=False, grid_check=False)
     assert res.method == "optax" and res.loss < 0.5 * res.loss_history[0]
+    import optax
+
+    obj = ej.fit(TRUTH.replace(tau_contact=1.3e6), data, ("tau_contact", "h_rms"), numerics=NUM, tables=tab,
+                 progress=False, grid_check=False, method=ej.OptaxDescent(optax.adam(0.05), max_iter=6))
+    assert obj.method == "optax" and obj.values == res.values
+    with pytest.raises(ej.ParameterError, match="max_iter"):
+        ej.LevenbergMarquardt(max_iter=0)
+    with pytest.raises(ej.ParameterError, match="LevenbergMarquardt"):
+        ej.fit(TRUTH, data, ("tau_contact",), method="bfgs", numerics=NUM, tables=tab)
 
 
 # -- design ---------------------------------------------------------------------------------------------------

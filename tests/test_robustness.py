@@ -141,6 +141,30 @@ def test_rigid_squeeze_after_sliding_follows_the_closed_form():
     assert slope * tau == pytest.approx(1.0, rel=0.03)
 
 
+@pytest.mark.slow
+def test_smooth_soft_cylinder_transient_from_rest_reaches_the_steady_film():
+    """1 nm glass under the default cylinder, sinus 0.5 m/s at 1 Hz from the dry start, default grid: the film
+    front invades the closed contact within the first ~30 ms (Crank–Nicolson alone stalls there on 320 cells; the
+    run may go on with BDF2, the L-stable fallback, and says so). At the speed maximum (t = 1/4 period, dv/dt = 0)
+    the film is quasi-steady: μ and h_min equal the steady solution at 0.5 m/s; no load is left on the asperities."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = ej.transient(GLASS, ej.Sinus(amplitude=0.5, frequency=1.0), 0.25, progress=False, error_check=False)
+    switched = [w for w in caught if issubclass(w.category, ej.ConvergenceWarning)]
+    assert bool(switched) == bool(np.isfinite(r.fallback_time))
+    if switched:  # BDF2 (θ NaN) or its implicit-Euler restarts (θ = 1) from the fallback time on
+        th = r.theta[r.t > r.fallback_time]
+        assert 0 <= r.fallback_time < 0.25 and np.all(np.isnan(th) | (th == 1.0))
+    for name in ("mu", "mu_contact", "min_gap", "solid_load_ratio", "central_gap"):
+        assert np.all(np.isfinite(np.asarray(getattr(r, name)))), name
+    s = ej.steady(GLASS, 0.5)
+    assert float(r.solid_load_ratio[-1]) < 1e-6
+    assert float(r.mu[-1]) == pytest.approx(float(s.mu), rel=5e-3)
+    assert float(r.min_gap[-1]) == pytest.approx(float(s.min_gap), rel=5e-3)
+
+
 # -- a property-based sample ----------------------------------------------------------------------------------------
 COARSE = ej.Numerics(n_cells=96)
 SHAPES = [dict(hurst=0.8, q0=1e4, qr=3e5, q1=3e9), dict(hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7)]

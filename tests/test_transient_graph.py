@@ -40,6 +40,8 @@ def test_jit_and_vmap_of_transient_match_the_concrete_runs():
                                                  tables=tabs, max_steps=512)))
     b = run(jnp.asarray(taus))
     assert b.mu.shape[0] == 2 and b.mu.shape[1] >= 512
+    assert np.all(np.asarray(b.result._value) == ej.RESULTS.successful._value)  # a status per member
+    assert refs[0].successful and refs[0].result == ej.RESULTS.successful and np.isnan(refs[0].fallback_time)
     for i, ref in enumerate(refs):
         n = int(b.n_points[i])
         assert n == ref.t.size
@@ -57,6 +59,11 @@ def test_jit_and_vmap_of_transient_match_the_concrete_runs():
 def test_graph_engine_bad_input_and_limits_are_loud():
     with pytest.raises(ParameterError, match="max_steps"):
         transient(DEFAULT, KIN, 0.05, numerics=NUM, max_steps=20, error_check=False)
+    # throw=False: the run up to its last accepted step, with its status instead of the error
+    part = transient(DEFAULT, KIN, 0.05, numerics=NUM, max_steps=20, error_check=False, throw=False)
+    assert part.result == ej.RESULTS.max_steps_reached and not part.successful
+    assert part.steps == 20 and part.t[-1] < 0.05 and "max_steps" in part.message
+    assert isinstance(part.failure, ParameterError) and np.all(np.isfinite(np.asarray(part.mu)))
     with pytest.raises(ParameterError, match="engine"):
         transient(DEFAULT, KIN, 0.05, numerics=NUM, engine="fortran")
     with pytest.raises(ParameterError, match="tables"):  # inside jax.jit the tables must be given
@@ -68,8 +75,9 @@ def test_graph_engine_bad_input_and_limits_are_loud():
 
 def test_graph_step_that_cannot_converge_is_reported():
     """One Newton iteration per attempt cannot reach the squeeze-film pressure from a pressure-free film (the load
-    balance is algebraic): every sub-step fails, and ConvergenceError names the time, the speed and the residuals
-    (never NaN output, never a partial result)."""
+    balance is algebraic): every sub-step fails, then the L-stable fallback (BDF2 from the failed step) fails as
+    well, and ConvergenceError names the time, the speed, the residuals and the fallback (never NaN output, never a
+    partial result)."""
     rigid = ej.Case(radius=0.01, load=100.0, youngs_modulus=1e12, poisson_ratio=0.0, viscosity=0.1,
                     tau_contact=0.0, h_rms=1e-9)
     with pytest.raises(ej.ConvergenceError) as e:
@@ -80,6 +88,14 @@ def test_graph_step_that_cannot_converge_is_reported():
     info = e.value.info
     assert 0 < info["time"] <= 0.02 and info["speed"] == 0.0 and len(info["residuals"]) == 3
     assert np.all(np.isfinite(info["residuals"]))
+    assert "with BDF2 from t = " in msg and 0 <= info["fallback_time"] <= info["time"]
+    assert "BDF2 from t = 0, tried next" in msg  # and the whole run repeated with BDF2
+    # throw=False: the accepted steps before the failure, the status, and the error that was not raised
+    part = transient(rigid, Constant(0.0), 0.02, initial=2e-6, numerics=ej.Numerics(n_cells=80, max_iter=1),
+                     error_check=False, engine="graph", throw=False)
+    assert part.result == ej.RESULTS.step_failed and not part.successful
+    assert isinstance(part.failure, ej.ConvergenceError) and str(part.failure) == part.message == msg
+    assert part.t[-1] < info["time"] and np.all(np.isfinite(np.asarray(part.central_gap)))
 
 
 def test_ramp_nodes_are_found_inside_a_jit_trace():

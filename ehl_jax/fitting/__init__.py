@@ -1,6 +1,7 @@
 """Gradients for users: differentiate any function of a Case with respect to named fields; fit case parameters to
 rig data (:func:`fit`, loaders in :mod:`ehl_jax.fitting.data`); gradient-based design (:mod:`ehl_jax.fitting.design`)."""
 
+from ._optimizers import LevenbergMarquardt, OptaxDescent
 from .data import (
     RigData,
     StribeckData,
@@ -23,6 +24,8 @@ __all__ = [
     "DIFF_FIELDS",
     "FitResult",
     "FitWarning",
+    "LevenbergMarquardt",
+    "OptaxDescent",
     "RigData",
     "StribeckData",
     "TimeSeriesData",

@@ -31,7 +31,7 @@ from .. import _config  # noqa: F401
 from ..case import FIELDS
 from ..errors import ConvergenceError, InputFileError, ParameterError
 from ..line_contact.grid import Numerics
-from ._optimizers import _levenberg_marquardt, _optax, _progress
+from ._optimizers import _progress, as_optimizer
 from .data import RigData, TimeSeriesData, load_rig_data
 from .model import (
     DEFAULT_BOUNDS,
@@ -157,7 +157,7 @@ def _bounds(case, params, bounds) -> tuple[np.ndarray, np.ndarray]:
 
 def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds: dict | None = None,
         weights: Sequence[float] | None = None, numerics: Numerics | None = None, tables=None,
-        error: str = "auto", method: str = "lm", max_iter: int | None = None, xtol: float = 1e-6,
+        error: str = "auto", method="lm", max_iter: int | None = None, xtol: float = 1e-6,
         ftol: float = 1e-9, optimizer=None, progress: bool = True, transient_options: dict | None = None,
         grid_check: bool | int = True, log=None) -> FitResult:
     """Fit the named numeric fields of ``case`` to measured friction.
@@ -166,10 +166,12 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
     them (fitted jointly). ``params``: fields to fit (any of :data:`DIFF_FIELDS`; the start values are the case's).
     ``bounds``: {name: (lo, hi)} in SI units (default: start/1000 … start·1000; poisson_ratio (−0.999, 0.5)).
     ``weights``: one per data set (overrides each data set's ``weight``). ``error``: "auto" (the data's sigma if
-    it has one, else relative), "relative", "absolute" or "sigma". ``method``: "lm" (Levenberg–Marquardt,
-    default; ``max_iter`` 40) or "optax" (``optimizer``, default ``optax.adam(0.05)``, on the loss; ``max_iter``
-    300). Stops when the step in the fit coordinates is below ``xtol`` or the relative loss decrease below
-    ``ftol``. ``progress``: a tqdm progress bar. Returns a :class:`FitResult`.
+    it has one, else relative), "relative", "absolute" or "sigma". ``method``: an optimiser object,
+    :class:`~ehl_jax.fitting.LevenbergMarquardt` or :class:`~ehl_jax.fitting.OptaxDescent` (its own ``max_iter``,
+    ``xtol``, ``ftol`` and optax ``optimizer`` apply), or a shorthand: "lm" (Levenberg–Marquardt, default;
+    ``max_iter`` 40) or "optax" (``optimizer``, default ``optax.adam(0.05)``, on the loss; ``max_iter`` 300),
+    configured by this function's ``max_iter``, ``xtol``, ``ftol`` and ``optimizer``. Stops when the step in the fit
+    coordinates is below ``xtol`` or the relative loss decrease below ``ftol``. ``progress``: a tqdm progress bar. Returns a :class:`FitResult`.
 
     Time series (ramp start-ups) need :func:`ehl_jax.transient`; ``transient_options`` are passed to it.
 
@@ -185,9 +187,8 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
     datasets = _datasets(data, weights)
     num = numerics or Numerics()
     tab = _table(case, tables)
-    if method not in ("lm", "optax"):
-        raise ParameterError("method", method, "", "'lm' or 'optax'")
-    max_iter = int(max_iter if max_iter is not None else (40 if method == "lm" else 300))
+    opt = as_optimizer(method, max_iter, xtol, ftol, optimizer)
+    max_iter = opt.max_iter
     lo, hi = _bounds(case, params, bounds)
     prob = _Problem(_anonymous(case), datasets, params, num, tab, error, transient_options)
     z0 = np.array([float(getattr(case, k)) if k in LINEAR_FIELDS else math.log(float(getattr(case, k)))
@@ -209,12 +210,7 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
     bar = _progress(max_iter, progress)
     converged, message, it = False, "maximum number of iterations reached", 0
     try:
-        if method == "lm":
-            z, r, J, models, it, converged, message = _levenberg_marquardt(
-                prob, z, r, J, models, lo, hi, max_iter, xtol, ftol, history, bar)
-        else:
-            z, r, J, models, it, converged, message = _optax(
-                prob, z, r, J, models, lo, hi, max_iter, xtol, ftol, history, bar, optimizer)
+        z, r, J, models, it, converged, message = opt.run(prob, z, r, J, models, lo, hi, history, bar)
     finally:
         bar.close()
     loss = float(r @ r)
@@ -242,7 +238,7 @@ def fit(case, data, params: Sequence[str] = ("tau_contact", "h_rms"), *, bounds:
         correlation=corr, loss=loss, loss_history=np.asarray(history), residuals=np.split(r, split),
         model=list(models), initial_model=list(initial_models), datasets=datasets,
         case=fitted.replace(name=case.name), iterations=it, evaluations=prob.evaluations, converged=converged,
-        message=message, sigma=math.sqrt(s2), dof=dof, at_bounds=at_b, method=method,
+        message=message, sigma=math.sqrt(s2), dof=dof, at_bounds=at_b, method=opt.name,
         seconds=time.perf_counter() - t_start, jacobian=J,
         error_mode=modes.pop() if len(modes) == 1 else "relative",
         coordinates={k: ("value" if k in LINEAR_FIELDS else "ln value") for k in params},

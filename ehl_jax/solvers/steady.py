@@ -33,6 +33,7 @@ from ..line_contact.grid import Numerics, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
 from .newton import newton_solve
+from .status import RESULTS
 
 
 def _is_traced(*trees) -> bool:
@@ -372,6 +373,13 @@ class StribeckResult(eqx.Module):
     numerics: Numerics = eqx.field(repr=False, default=None, static=True)
     converged: object = None
     failures: tuple = eqx.field(default=(), static=True)
+
+    @property
+    def result(self):
+        """:class:`~ehl_jax.RESULTS` per speed: ``successful``, or ``newton_failed`` where ``converged`` is False."""
+        if self.converged is None:
+            return RESULTS.where(jnp.ones(np.shape(self.speed), bool), RESULTS.successful, RESULTS.newton_failed)
+        return RESULTS.where(jnp.asarray(self.converged), RESULTS.successful, RESULTS.newton_failed)
 
     def __getitem__(self, i) -> "SteadyState":
         d = {k: getattr(self, k)[i] for k in (*SCALARS, *FIELDS, "iterations", "residuals")}

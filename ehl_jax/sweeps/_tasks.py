@@ -17,6 +17,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..friction import SCALARS
 from ..line_contact.grid import Numerics
+from ..solvers.status import RESULTS
 
 #: observables of a Stribeck task, over speed (units as in StribeckResult)
 STRIBECK_OUTPUTS = SCALARS
@@ -132,16 +133,18 @@ class TransientTask:
     def member(self):
         """The per-case function of a batch: the compiled march (``engine="graph"``), interpolated onto the
         task's times. The kinematics and t_end are concrete inputs of the march (its time grid's nodes are found
-        before it runs), so they are closed over. A member that fails raises for the whole batch
-        (``equinox.error_if``); the chunk is then solved case by case."""
+        before it runs), so they are closed over. Each member returns its status (``throw=False``): a member that
+        stops early is marked not converged and solved again on its own, with every fallback of
+        :func:`~ehl_jax.transient`, while the rest of its batch is kept."""
         from ..solvers.transient import transient
 
         kin, t_end, num, tq, ms = self.kinematics, float(self.t_end), self.numerics, self.coords, int(self.max_steps)
 
         def one(case, tab):
             r = transient(case, kin, t_end, numerics=num, tables=tab, max_steps=ms, error_check=False,
-                          progress=False, store_states=False, engine="graph")
-            return {k: jnp.interp(jnp.asarray(tq), r.t, getattr(r, k)) for k in TRANSIENT_OUTPUTS}, jnp.bool_(True)
+                          progress=False, store_states=False, engine="graph", throw=False)
+            ok = r.result == RESULTS.successful
+            return {k: jnp.interp(jnp.asarray(tq), r.t, getattr(r, k)) for k in TRANSIENT_OUTPUTS}, ok
 
         return one
 

@@ -7,8 +7,12 @@ controller's step, solves it with the θ-scheme of :mod:`._scheme` (Newton from 
 is attempted again from the last state), and then
 
 * **fails** (Newton did not converge): the step is divided by REPAIR_SHRINK and retried with implicit Euler (a
-  restart of the scheme); below 1/REPAIR_MAX_REDUCTION of the first failed step (or ``dt_min``) the run stops with
-  status "failed" and the time, speed and residuals of the last attempt;
+  restart of the scheme); below 1/REPAIR_MAX_REDUCTION of the first failed step (or ``dt_min``) a θ-method run with
+  θ < 1 (Crank–Nicolson) switches to BDF2 for the rest of the run and tries the failed step again (the *L-stable
+  fallback*: Crank–Nicolson does not damp the stiff modes that a film front invading a closed soft contact excites,
+  and its ringing can stall Newton at every sub-step, where BDF2 damps them; ``t_switch`` records the time). A run
+  already on BDF2 or implicit Euler stops with status "failed" and the time, speed and residuals of the last
+  attempt;
 * **is rejected** (adaptivity: the change of μ per step exceeds C_MU·max|μ| or of ln(min gap) exceeds C_GAP, times
   ``dt_scale``, with the change indicator r > 1): the step is divided by min(max(r/C_TARGET, 2), 16) and retried;
 * **is accepted**: the state, the observables and the step's scheme coefficients are written to buffers of
@@ -115,7 +119,7 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         t=R["t"], j=R["j"].astype(jnp.int32), k=jnp.zeros((), jnp.int32), dt_try=R["dt_try"],
         dt_prev=R["dt_prev"], t_bp=R["t_bp"], startup=R["startup"].astype(jnp.int32), restart=R["restart"] > 0.5,
         at_jump=R["at_jump"] > 0.5, streak=R["streak"].astype(jnp.int32), fail_ref=R["fail_ref"],
-        plain=R["plain"] > 0.5,
+        plain=R["plain"] > 0.5, bdf2=R["bdf2"], t_switch=R["t_switch"],
         status=jnp.asarray(RUNNING, jnp.int32),
         y=y0, g=g0, gp=gp0, o=o0, yp=yp0,
         mu_prev=R["mu_prev"], lg_prev=R["lg_prev"], mu_ref=R["mu_ref"],
@@ -146,7 +150,7 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         v1 = vfun(t1)
         euler = (S["startup"] > 0) | (land & (codes[S["j"]] >= 4))  # code ≥ 4: the step to this node is Euler
         prev = jnp.where(S["restart"], 0.0, S["dt_prev"])
-        dt_eff, c1, c2, th, bdf = _scheme_coefficients(ctrl["bdf2"], ctrl["theta"], dt, prev, euler)
+        dt_eff, c1, c2, th, bdf = _scheme_coefficients(S["bdf2"], ctrl["theta"], dt, prev, euler)
         # the guess extrapolates the last two states, unless the step restarts the scheme or the same step just
         # failed from the extrapolated guess (which can overshoot a moving front): then the last state
         wex = jnp.where(S["restart"] | S["plain"] | (S["dt_prev"] <= 0), 0.0,
@@ -216,6 +220,15 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         res = _residual_norms(model, y1, v1, tr)
         new["fail"] = jnp.where(ok, S["fail"], jnp.concatenate([jnp.stack([t1, v1, dt]), res, st[1:2]]))
         too_small = failed & (dt / REPAIR_SHRINK < jnp.maximum(fail_ref / REPAIR_MAX_REDUCTION, ctrl["dt_min"]))
+        # the L-stable fallback: a θ-method run (θ < 1) that cannot repair a step goes on with BDF2 from its last
+        # accepted state, starting again at the first failed step
+        switch = too_small & (S["bdf2"] < 0.5) & (ctrl["theta"] < 1.0)
+        too_small = too_small & ~switch
+        new["bdf2"] = jnp.where(switch, 1.0, S["bdf2"])
+        new["t_switch"] = jnp.where(switch, t, S["t_switch"])
+        new["dt_try"] = jnp.where(switch, fail_ref, new["dt_try"])
+        new["fail_ref"] = jnp.where(switch, 0.0, new["fail_ref"])
+        new["streak"] = jnp.where(switch, 0, new["streak"])
         # the buffers are full, or the caller's step limit is reached: the caller resumes or reports
         full = (accept & (k1 >= jnp.minimum(M, ctrl["limit"])) & ~done) | (S["n_att"] + 1 >= 8 * M)
         new["status"] = jnp.where(too_small, FAILED, jnp.where(accept & done, DONE,
@@ -298,7 +311,7 @@ _march = jax.jit(_march_impl, static_argnames=("num", "max_steps"))
 
 
 RESUME_KEYS = ("t", "j", "dt_try", "dt_prev", "t_bp", "startup", "restart", "at_jump", "streak", "fail_ref",
-               "plain", "mu_prev", "lg_prev", "mu_ref")
+               "plain", "bdf2", "t_switch", "mu_prev", "lg_prev", "mu_ref")
 
 
 def start(ctrl, sc0, codes) -> dict:
@@ -306,7 +319,8 @@ def start(ctrl, sc0, codes) -> dict:
     f = lambda x: jax.lax.stop_gradient(jnp.asarray(x, jnp.float64))  # noqa: E731
     return dict(t=f(ctrl["t0"]), j=f(1.0), dt_try=f(jnp.inf), dt_prev=f(ctrl["dt_prev"]), t_bp=f(ctrl["t0"]),
                 startup=f(ctrl["startup"]), restart=f(ctrl["restart"]), at_jump=f(float(codes[0] % 4 == 2)),
-                streak=f(0.0), fail_ref=f(0.0), plain=f(0.0), mu_prev=f(sc0["mu"]),
+                streak=f(0.0), fail_ref=f(0.0), plain=f(0.0), bdf2=f(ctrl["bdf2"]), t_switch=f(jnp.nan),
+                mu_prev=f(sc0["mu"]),
                 lg_prev=f(jnp.log(jnp.maximum(sc0["min_gap"], ctrl["gap_floor"]))),
                 mu_ref=f(jnp.maximum(jnp.abs(sc0["mu"]), ctrl["mu_ref"])))
 

@@ -8,6 +8,7 @@ import dataclasses
 import math
 import sys
 import time as _time
+import warnings
 
 import jax
 import jax.numpy as jnp
@@ -15,12 +16,13 @@ import numpy as np
 from jax.extend.core import concrete_or_error
 
 from ... import _config  # noqa: F401
-from ...errors import ConvergenceError, ParameterError
+from ...errors import ConvergenceError, ConvergenceWarning, ParameterError
 from ...friction import FIELDS
 from ...kinematics import as_kinematics
 from ...line_contact.grid import Numerics, length_scale
 from ...tabulate import CaseTables, table_for
 from .._blas import single_thread_blas
+from ..status import RESULTS
 from ..steady import _anonymous, _warn_thick_film, _warn_validity
 from ._drive import cap_dt_max
 from ._grid import (
@@ -347,7 +349,7 @@ def transient(case, kinematics, t_end, initial="dry", *, method: str = "cn", the
               snapshots=(), time_grid: np.ndarray | None = None, dt_max: float | None = None,
               dt_min: float | None = None, v_ref: float | None = None, length_scale: float | None = None,
               error_check: bool = True, progress: bool | None = None, store_states: bool = True,
-              engine: str | None = None, max_steps: int | None = None) -> TransientResult:
+              engine: str | None = None, max_steps: int | None = None, throw: bool = True) -> TransientResult:
     """Transient run of ``case`` under sliding kinematics v(t) from t = 0 to ``t_end`` (s).
 
     ``kinematics``: a :mod:`ehl_jax.kinematics` object (Sinus, MultiRamp, AccelDecel, Piecewise, Constant), a SPEC
@@ -378,13 +380,27 @@ def transient(case, kinematics, t_end, initial="dry", *, method: str = "cn", the
     step control in Python; it is chosen by default for forward-mode differentiation (``jax.jvp``) and for
     kinematics JAX cannot trace.
 
+    **The L-stable fallback** (engine "graph", Crank–Nicolson or θ < 1): a step that does not converge even with
+    implicit-Euler sub-steps makes the run go on with BDF2 from its last accepted state; if that fails as well,
+    the run is repeated with BDF2 from t = 0 (outside ``jax.jit``). Either way a
+    :class:`~ehl_jax.ConvergenceWarning` says so and ``result.fallback_time`` is the time from which BDF2 was used
+    (NaN: never). Crank–Nicolson does not damp stiff modes; a film front invading the closed contact of a smooth
+    soft cylinder excites them.
+
+    ``throw``: a run that stops before ``t_end`` raises :class:`~ehl_jax.ConvergenceError` (a step that fails
+    even with sub-steps and the fallbacks) or :class:`~ehl_jax.ParameterError` (``max_steps`` reached; inside
+    ``jax.jit``: a runtime error). ``throw=False`` returns the run up to its last accepted step instead, with
+    ``result.result`` (:class:`~ehl_jax.RESULTS`: ``step_failed``, ``max_steps_reached``; ``successful`` for a
+    complete run), ``result.message`` and, outside ``jax.jit``, ``result.failure`` (the error not raised); under
+    ``jax.vmap`` each member carries its own status, so one failed case does not stop a batch.
+
     Returns a :class:`TransientResult`. Raises :class:`~ehl_jax.ParameterError` for bad input (naming the
-    parameter) and :class:`~ehl_jax.ConvergenceError` if a step fails even with sub-steps.
+    parameter).
     """
     with single_thread_blas():
         return _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt, numerics, tables,
                           snapshots, time_grid, dt_max, dt_min, v_ref, length_scale, error_check, progress,
-                          store_states, engine, max_steps)
+                          store_states, engine, max_steps, throw)
 
 
 ENGINES = ("python", "graph")
@@ -396,7 +412,7 @@ def _graph_capable(case, kin) -> bool:
 
 def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt, numerics, tables, snapshots,
                grid_in, dt_max, dt_min, v_ref, ell_in, error_check, progress, store_states, engine=None,
-               max_steps=None):
+               max_steps=None, throw=True):
     wall0 = _time.perf_counter()
     t_end, snaps = _check_inputs(t_end, method, theta, dt_scale, snapshots)
     kin = as_kinematics(kinematics)
@@ -433,23 +449,47 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     if engine == "graph":
         from ._graph import transient_graph
 
-        try:
-            result = transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt, num, snaps,
-                                     grid_in, dt_max, dt_min, v_ref, ell_in, error_check and not differentiating,
-                                     progress, store_states, max_steps, traced, wall0)
-        except ConvergenceError as e:
-            if not auto or traced or differentiating or max_steps is not None:
-                raise
-            # the Python engine's step control repairs differently (per-chunk rejection, sub-steps from the
-            # last accepted state): a run the compiled march cannot finish gets it before it is reported
-            graph_error = e
-        else:
+        def run_graph(method, th):
+            # outside jax.jit the run reports a failure as its status, and the fallbacks below decide
+            return transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt, num, snaps,
+                                   grid_in, dt_max, dt_min, v_ref, ell_in, error_check and not differentiating,
+                                   progress, store_states, max_steps, traced, wall0, throw=throw and traced)
+
+        result = run_graph(method, th)
+        if not traced and result.result == RESULTS.step_failed and th < 1.0 and method != "bdf2":
+            # the L-stable fallback from the start: the same compiled program with BDF2 (the history of a
+            # Crank-Nicolson run up to its failure, even continued with BDF2, can stall where BDF2 from t = 0
+            # does not)
+            first = result
+            result = run_graph("bdf2", 1.0)
+            if result.result == RESULTS.successful:
+                result.fallback_time = 0.0
+                warnings.warn(ConvergenceWarning(
+                    f"transient: the Crank-Nicolson run stopped at t = {first.failure.info['time']:.6g} s (a step "
+                    "did not converge even with implicit-Euler sub-steps, nor with BDF2 from there); the whole "
+                    "run was repeated with BDF2 (L-stable) from t = 0, and that run is returned (result.method "
+                    "'bdf2', result.fallback_time 0)."), stacklevel=3)
+            elif result.result == RESULTS.step_failed:
+                e, e2 = first.failure, result.failure
+                first.failure = ConvergenceError(f"{e}; {e2} [BDF2 from t = 0, tried next]",
+                                                 **{**e.info, "bdf2": e2.info})
+                first.message = str(first.failure)
+                result = first
+        if traced or result.result == RESULTS.successful:
             result.case = dataclasses.replace(case, name=name, psd=psd)
             if not (traced or differentiating):
                 _warn_thick_film(case, result.speed, result.central_gap, at="t", times=result.t)
             return result
+        graph_error = result.failure
+        python_next = (result.result == RESULTS.step_failed and auto and not differentiating and max_steps is None)
+        if not python_next:
+            if throw:
+                raise graph_error
+            result.case = dataclasses.replace(case, name=name, psd=psd)
+            return result
+        graph_partial = result
     else:
-        graph_error = None
+        graph_error = graph_partial = None
 
     vmax = _speed_range(kin, t_end)
     chained = initial.final if isinstance(initial, TransientResult) else initial
@@ -483,10 +523,19 @@ def _transient(case, kinematics, t_end, initial, method, theta, dt_scale, adapt,
     try:
         runner.march((y0, g0, g0, o0, y0, jnp.asarray(False), sc0), tg, v_nodes, is_bp, name)
     except ConvergenceError as e:
-        if graph_error is None:
-            raise
-        raise ConvergenceError(f"{graph_error} [the compiled march]; {e} [the Python engine, tried next]",
-                               **{**graph_error.info, "python_engine": e.info}) from e
+        err = e if graph_error is None else ConvergenceError(
+            f"{graph_error} [the compiled march]; {e} [the Python engine, tried next]",
+            **{**graph_error.info, "python_engine": e.info})
+        if throw:
+            if err is e:
+                raise
+            raise err from e
+        # throw=False: the run up to its last accepted step, with its status
+        partial = graph_partial if graph_partial is not None else _assemble(
+            runner, sc0, y0, v0, case, tab, ell, num, kin, method, snaps, store_states)
+        partial.result, partial.failure, partial.message = RESULTS.step_failed, err, str(err)
+        partial.case = dataclasses.replace(case, name=name, psd=psd)
+        return partial
     finally:
         if bar is not None:
             bar.close()

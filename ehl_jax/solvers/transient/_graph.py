@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import sys
 import time as _time
+import warnings
 from functools import partial
 
 import equinox as eqx
@@ -14,10 +15,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from ... import _config  # noqa: F401
-from ...errors import ConvergenceError, ParameterError
+from ...errors import ConvergenceError, ConvergenceWarning, ParameterError
 from ...friction import FIELDS
 from ...kinematics import canonical
 from ...line_contact.grid import length_scale
+from ..status import RESULTS
 from ..steady import film_estimate
 from ._compiled import (
     DONE,
@@ -117,7 +119,11 @@ def _check_engine_inputs(case, kin):
 
 
 def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt, num, snaps, grid_in, dt_max,
-                    dt_min, v_ref, ell_in, error_check, progress, store_states, max_steps, traced, wall0):
+                    dt_min, v_ref, ell_in, error_check, progress, store_states, max_steps, traced, wall0,
+                    throw: bool = True):
+    """The compiled march's run. ``throw=False``: a run that stops early (a step that does not converge, or
+    ``max_steps``) is returned up to its last accepted step, with ``result.result`` (:class:`RESULTS`) and
+    ``result.message`` saying why, and (outside ``jax.jit``) ``result.failure``: the error it would have raised."""
     _check_engine_inputs(case, kin)
     concrete = not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(case))
     vmax = _speed_range(kin, t_end)
@@ -187,7 +193,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p)
     kin_g = canonical(kin)  # one compiled program for every kinematics of the canonical form
     nodes_j, codes_j = jnp.asarray(nodes_p), jnp.asarray(codes_p)
-    parts, total = [], 0
+    parts, total, stopped = [], 0, None
     t_init = _time.perf_counter()
     try:
         while True:
@@ -199,21 +205,33 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
             total += k
             if status == FAILED:
                 f = _np(S["fail"])
-                raise ConvergenceError(
+                t_sw = float(_np(S["t_switch"]))
+                also = (f", and with BDF2 from t = {t_sw:.6g} s (the L-stable fallback of Crank-Nicolson)"
+                        if math.isfinite(t_sw) else "")
+                err = ConvergenceError(
                     f"transient step did not converge at t = {f[0]:.6g} s (v = {f[1]:.6g} m/s, step {f[2]:.3g} s): "
                     f"max scaled residuals gap {f[3]:.3g}, Reynolds {f[4]:.3g}, load {f[5]:.3g} after {int(f[6])} "
                     "Newton iterations, also with implicit-Euler sub-steps down to "
-                    f"1/{REPAIR_MAX_REDUCTION:.3g} of the step "
+                    f"1/{REPAIR_MAX_REDUCTION:.3g} of the step{also} "
                     "(engine 'graph')",
                     time=float(f[0]), speed=float(f[1]), residuals=f[3:6].tolist(),
+                    fallback_time=t_sw if math.isfinite(t_sw) else None,
                 )
+                if throw:
+                    raise err
+                stopped = (RESULTS.step_failed, err)
+                break
             if status == DONE:
                 break
             if total >= limit or k == 0:
-                raise ParameterError("max_steps", limit if max_steps is not None else None, "steps",
+                err = ParameterError("max_steps", limit if max_steps is not None else None, "steps",
                                      "enough accepted steps for the run", f"the run reached t = "
                                      f"{float(_np(S['t'])):.6g} s of t_end = {t_end:g} s after {total} steps; pass "
                                      "a larger max_steps= or a larger dt_scale")
+                if throw:
+                    raise err
+                stopped = (RESULTS.max_steps_reached, err)
+                break
             carry = (S["y"], S["g"], S["gp"], S["o"], S["yp"])
             sc_k = {key: S["SC"][key][k] for key in SC_KEYS}
             resume = resume_of(S)
@@ -225,18 +243,34 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     t_march = _time.perf_counter()
 
     if traced:
-        S["T"] = eqx.error_if(S["T"], S["status"] != DONE,
-                              "ehl_jax.transient (engine 'graph'): the run stopped before t_end - a step did not "
-                              "converge even with implicit-Euler sub-steps, or max_steps was reached (run the case "
-                              "outside jax.jit for the time, speed and residuals, or pass a larger max_steps)")
+        if throw:
+            S["T"] = eqx.error_if(S["T"], S["status"] != DONE,
+                                  "ehl_jax.transient (engine 'graph'): the run stopped before t_end - a step did not "
+                                  "converge even with implicit-Euler sub-steps, or max_steps was reached (run the "
+                                  "case outside jax.jit for the time, speed and residuals, or pass a larger "
+                                  "max_steps)")
         result = _result([(S, None)], case, tab, ell, num, kin, method, snaps, store_states, traced=True)
         result.n_points = S["k"] + 1
+        result.fallback_time = S["t_switch"]
+        result.result = RESULTS.where(S["status"] == DONE, RESULTS.successful,
+                                      RESULTS.where(S["status"] == FAILED, RESULTS.step_failed,
+                                                    RESULTS.max_steps_reached))
         return result
 
     result = _result(parts, case, tab, ell, num, kin, method, snaps, store_states or error_check,
                      traced=False)
+    result.fallback_time = float(_np(parts[-1][0]["t_switch"]))
+    if math.isfinite(result.fallback_time) and stopped is None:
+        warnings.warn(ConvergenceWarning(
+            f"transient: a Crank-Nicolson step at t = {result.fallback_time:.6g} s did not converge even with "
+            f"implicit-Euler sub-steps down to 1/{REPAIR_MAX_REDUCTION:.3g} of the step; the run went on with BDF2 "
+            "(L-stable) from there to t_end (result.fallback_time; result.theta is NaN on the BDF2 steps). "
+            "Pass method='bdf2' to use one scheme throughout."), stacklevel=4)
     t_assemble = _time.perf_counter()
-    if error_check and result.steps >= 4 and concrete:
+    if stopped is not None:
+        result.result, result.failure = stopped
+        result.message = str(stopped[1])
+    if error_check and result.steps >= 4 and concrete and stopped is None:
         result.error_estimate = _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, int(size))
     if not store_states:
         result.states = result.states[-1:]
@@ -315,11 +349,12 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
     _, gp, _, _ = _point(case, tab, ell, yp, _f64(float(v[p])), num)
     fine_t = refine_grid(t[a : b + 1], 2)
     coarse_euler = np.asarray(result.theta[a + 1 : b + 1]) == 1.0
+    on_bdf2 = method == "bdf2" or bool(np.any(np.isnan(np.asarray(result.theta[a + 1 : b + 1]))))
     euler = np.repeat(coarse_euler, 2) if method != "euler" else np.ones(fine_t.size - 1, bool)
     codes = np.concatenate([[0], 4 * euler.astype(int)])
     nodes_w, codes_w = pad_nodes(fine_t, codes, size=len(nodes_p))
     sc_a = {k: jnp.asarray(np.asarray(getattr(result, k))[a]) for k in SC_KEYS}
-    w = dict(ctrl, progress=0.0, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf, s=np.inf, growth=np.inf, adapt=0.0,
+    w = dict(ctrl, progress=0.0, bdf2=1.0 if on_bdf2 else 0.0, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf, s=np.inf, growth=np.inf, adapt=0.0,
              dt_prev=float(t[a] - t[a - 1]) if a > 0 else 0.0, startup=0.0, restart=1.0 if a == 0 else 0.0,
              limit=float(size))
     w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}

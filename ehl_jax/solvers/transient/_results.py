@@ -11,6 +11,7 @@ import numpy as np
 
 from ... import _config  # noqa: F401
 from ...line_contact.grid import Numerics
+from ..status import RESULTS
 
 
 # -- results --------------------------------------------------------------------------------------------------------
@@ -42,6 +43,11 @@ class TransientResult:
     (1, or the repair sub-step count of the planned step). ``snapshots``: dict with ``t`` (k,), ``x`` (N,) and the
     fields ``gap, p_fluid, p_cont, shear_stress, contact_area`` (k, N). ``states`` (n_t, 2N+1) solver states.
     ``error_estimate``: dict (``mu_abs``, ``mu_rel``, ``window``, ``order``, ``method``), or None.
+    ``fallback_time`` (s): the time from which a Crank–Nicolson run (engine "graph") went on with BDF2 because a
+    step would not converge even with implicit-Euler sub-steps (a :class:`~ehl_jax.ConvergenceWarning` says so);
+    NaN when the run kept its method. ``result`` (:class:`~ehl_jax.RESULTS`): ``successful``, or, for a run with
+    ``throw=False`` that stopped early, ``step_failed`` or ``max_steps_reached`` (the arrays then end at the last
+    accepted step, ``message`` says where and why and ``failure`` is the error that was not raised).
     """
 
     t: np.ndarray
@@ -77,6 +83,15 @@ class TransientResult:
     timings: dict = field(default_factory=dict)  # wall seconds of the phases: initial, march, assemble, error_check
     steps_run: int = 0  # steps solved in all (including rejected and re-run ones and repairs)
     n_points: object = None  # points of the run in the arrays (all of them outside jax.jit; see ``transient``)
+    fallback_time: object = float("nan")  # s: where a Crank–Nicolson run went on with BDF2 (NaN: it did not)
+    result: object = field(default_factory=lambda: RESULTS.successful)  # RESULTS: why the run stopped
+    message: str = ""  # "" for a successful run, else what stopped it
+    failure: object = field(repr=False, default=None)  # the error a run with throw=False did not raise
+
+    @property
+    def successful(self) -> bool:
+        """Whether the run reached t_end (outside ``jax.jit``; inside, compare ``result`` with RESULTS)."""
+        return bool(self.result == RESULTS.successful)
 
     @property
     def time_grid(self) -> np.ndarray:
@@ -112,8 +127,9 @@ class TransientResult:
 
 
 # results pass through jax.jit / jax.vmap (engine "graph"): every field is a child except the method and numerics
-_META = ("method", "numerics")
-_CHILDREN = tuple(f.name for f in dataclasses.fields(TransientResult) if f.name not in _META)
+_META = ("method", "numerics", "message")
+_HOST = ("failure",)  # host-only (an exception object): not a pytree child; None after a pytree round trip
+_CHILDREN = tuple(f.name for f in dataclasses.fields(TransientResult) if f.name not in _META + _HOST)
 
 
 def _flatten(r):
@@ -126,6 +142,8 @@ def _unflatten(meta, children):
         object.__setattr__(r, k, v)
     for k, v in zip(_META, meta):
         object.__setattr__(r, k, v)
+    for k in _HOST:
+        object.__setattr__(r, k, None)
     return r
 
 
