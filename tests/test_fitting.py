@@ -389,7 +389,7 @@ def test_optax_method_lowers_the_loss(tab, truth_curve):
     import optax
 
     obj = ej.fit(TRUTH.replace(tau_contact=1.3e6), data, ("tau_contact", "h_rms"), numerics=NUM, tables=tab,
-                 progress=False, grid_check=False, method=ej.OptaxDescent(optax.adam(0.05), max_iter=6))
+                 progress=False, grid_check=False, method=ej.OptaxDescent(optimizer=optax.adam(0.05), max_iter=6))
     assert obj.method == "optax" and obj.values == res.values
     with pytest.raises(ej.ParameterError, match="max_iter"):
         ej.LevenbergMarquardt(max_iter=0)

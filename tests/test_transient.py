@@ -608,14 +608,17 @@ def test_graph_engine_matches_python_engine():
 
 
 def test_a_run_the_compiled_march_cannot_finish_goes_to_the_python_engine(monkeypatch):
-    """With the engine left to choose, a ConvergenceError of the compiled march hands the run to the Python
-    engine (its own step control and repairs): the answer is the Python engine's; if that fails too, the error
-    reports both. The march's failure is simulated."""
+    """With the engine left to choose, a compiled march that stops (status step_failed, also after its BDF2
+    fallback) hands the run to the Python engine (its own step control and repairs): the answer is the Python
+    engine's; if that fails too, the error reports both. The march's failure is simulated (its status)."""
+    import types
+
     from ehl_jax.errors import ConvergenceError
     from ehl_jax.solvers.transient import _graph
 
     def fails(*a, **k):
-        raise ConvergenceError("transient step did not converge at t = 0.1 s (simulated)", time=0.1, speed=0.5)
+        err = ConvergenceError("transient step did not converge at t = 0.1 s (simulated)", time=0.1, speed=0.5)
+        return types.SimpleNamespace(result=ej.RESULTS.step_failed, failure=err, message=str(err))
 
     monkeypatch.setattr(_graph, "transient_graph", fails)
     T = 0.05

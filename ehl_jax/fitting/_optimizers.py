@@ -3,7 +3,7 @@ Levenberg–Marquardt (the default) and first-order descent with an optax optimi
 
 Each optimiser is a small immutable configuration object (an ``equinox.Module``, in the manner of optimistix's
 solvers): ``ej.fit(..., method=ej.LevenbergMarquardt(max_iter=20))`` or
-``method=ej.OptaxDescent(optax.adam(0.02), max_iter=500)``. The strings ``"lm"`` and ``"optax"`` are shorthands
+``method=ej.OptaxDescent(optimizer=optax.adam(0.02), max_iter=500)``. The strings ``"lm"`` and ``"optax"`` are shorthands
 for the defaults (with ``fit``'s ``max_iter``, ``xtol``, ``ftol`` and ``optimizer`` arguments).
 """
 
@@ -18,55 +18,50 @@ import numpy as np
 from ..errors import ParameterError
 
 
-class LevenbergMarquardt(eqx.Module):
-    """Projected Levenberg–Marquardt with Marquardt scaling and Nielsen's damping update, on the residuals and
-    their Jacobian (forward-mode through the implicit solves). Stops when the step in the fit coordinates is below
-    ``xtol``, the relative loss decrease below ``ftol``, or after ``max_iter`` iterations."""
+class _Optimizer(eqx.Module):
+    """Stopping limits shared by the optimisers: at most ``max_iter`` iterations; stop when the step in the fit
+    coordinates is below ``xtol`` or the relative loss change below ``ftol``."""
 
     max_iter: int = 40
     xtol: float = 1e-6
     ftol: float = 1e-9
-    name = "lm"
 
     def __check_init__(self):
-        _check_limits(self)
+        if not (isinstance(self.max_iter, (int, np.integer)) and self.max_iter >= 1):
+            raise ParameterError("max_iter", self.max_iter, "", "an integer >= 1")
+        for name in ("xtol", "ftol"):
+            v = getattr(self, name)
+            if not (np.isfinite(float(v)) and float(v) >= 0):
+                raise ParameterError(name, v, "", "a finite number >= 0")
+
+
+class LevenbergMarquardt(_Optimizer):
+    """Projected Levenberg–Marquardt with Marquardt scaling and Nielsen's damping update, on the residuals and
+    their Jacobian (forward-mode through the implicit solves); ``max_iter`` 40 by default."""
+
+    name = "lm"
 
     def run(self, prob, z, r, J, models, lo, hi, history, bar):
         return _levenberg_marquardt(prob, z, r, J, models, lo, hi, self.max_iter, self.xtol, self.ftol, history,
                                     bar)
 
 
-class OptaxDescent(eqx.Module):
+class OptaxDescent(_Optimizer):
     """First-order descent with an optax optimiser (``optimizer``; default ``optax.adam(0.05)``) on Σr² in the fit
-    coordinates, projected onto the bounds. Stops when the step is below ``xtol`` or the relative loss change
-    below ``ftol``, or after ``max_iter`` iterations."""
+    coordinates, projected onto the bounds; ``max_iter`` 300 by default."""
 
-    optimizer: Any = None
     max_iter: int = 300
-    xtol: float = 1e-6
-    ftol: float = 1e-9
+    optimizer: Any = None
     name = "optax"
-
-    def __check_init__(self):
-        _check_limits(self)
 
     def run(self, prob, z, r, J, models, lo, hi, history, bar):
         return _optax(prob, z, r, J, models, lo, hi, self.max_iter, self.xtol, self.ftol, history, bar,
                       self.optimizer)
 
 
-def _check_limits(m) -> None:
-    if not (isinstance(m.max_iter, (int, np.integer)) and m.max_iter >= 1):
-        raise ParameterError("max_iter", m.max_iter, "", "an integer >= 1")
-    for name in ("xtol", "ftol"):
-        v = getattr(m, name)
-        if not (np.isfinite(float(v)) and float(v) >= 0):
-            raise ParameterError(name, v, "", "a finite number >= 0")
-
-
 def as_optimizer(method, max_iter, xtol, ftol, optimizer):
     """The optimiser object of ``fit(method=...)``: an optimiser object as given, or the one a shorthand names."""
-    if isinstance(method, (LevenbergMarquardt, OptaxDescent)):
+    if isinstance(method, _Optimizer):
         return method
     if method == "lm":
         return LevenbergMarquardt(max_iter=int(max_iter if max_iter is not None else 40), xtol=xtol, ftol=ftol)

@@ -377,9 +377,8 @@ class StribeckResult(eqx.Module):
     @property
     def result(self):
         """:class:`~ehl_jax.RESULTS` per speed: ``successful``, or ``newton_failed`` where ``converged`` is False."""
-        if self.converged is None:
-            return RESULTS.where(jnp.ones(np.shape(self.speed), bool), RESULTS.successful, RESULTS.newton_failed)
-        return RESULTS.where(jnp.asarray(self.converged), RESULTS.successful, RESULTS.newton_failed)
+        ok = jnp.ones(np.shape(self.speed), bool) if self.converged is None else jnp.asarray(self.converged, bool)
+        return jax.vmap(lambda c: RESULTS.where(c, RESULTS.successful, RESULTS.newton_failed))(ok)
 
     def __getitem__(self, i) -> "SteadyState":
         d = {k: getattr(self, k)[i] for k in (*SCALARS, *FIELDS, "iterations", "residuals")}

@@ -265,7 +265,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
             f"transient: a Crank-Nicolson step at t = {result.fallback_time:.6g} s did not converge even with "
             f"implicit-Euler sub-steps down to 1/{REPAIR_MAX_REDUCTION:.3g} of the step; the run went on with BDF2 "
             "(L-stable) from there to t_end (result.fallback_time; result.theta is NaN on the BDF2 steps). "
-            "Pass method='bdf2' to use one scheme throughout."), stacklevel=4)
+            "Pass method='bdf2' to use one scheme throughout."), stacklevel=5)
     t_assemble = _time.perf_counter()
     if stopped is not None:
         result.result, result.failure = stopped
