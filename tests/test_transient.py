@@ -635,6 +635,10 @@ def test_a_run_the_compiled_march_cannot_finish_goes_to_the_python_engine(monkey
         transient(DEFAULT, Sinus(1.0, 1.0), T, numerics=NUM, error_check=False)
     assert "[the compiled march]" in str(e.value) and "[the Python engine, tried next]" in str(e.value)
     assert e.value.info["time"] == 0.1 and "python_engine" in e.value.info
+    # throw=False on the Python engine: the accepted steps (none here) and the status, not the error
+    part = transient(DEFAULT, Sinus(1.0, 1.0), T, numerics=NUM, error_check=False, engine="python", throw=False)
+    assert part.result == ej.RESULTS.step_failed and "simulated too" in part.message
+    assert part.t.tolist() == [0.0] and np.all(np.isfinite(np.asarray(part.mu)))
 
 
 @pytest.mark.slow  # the Python engine's repair path (the default engine's: test_transient_graph.py)
