@@ -135,7 +135,9 @@ def run_case(case, num, transient: int | None, steady: bool = True):
             r = ej.transient(case, kin, t_end, numerics=num, error_check=False, progress=False)
             bad = sum(int(not np.all(np.isfinite(np.asarray(getattr(r, k)))))
                       for k in ("mu", "min_gap", "solid_load_ratio"))
-            row.update(transient="ok" if bad == 0 else "bad", transient_nonfinite=bad, transient_steps=r.steps)
+            fb = float(r.fallback_time)
+            row.update(transient="ok" if bad == 0 else "bad", transient_nonfinite=bad, transient_steps=r.steps,
+                       fallback_time=fb if math.isfinite(fb) else None)
         except Exception as e:  # noqa: BLE001
             row.update(transient="failed", transient_error=f"{type(e).__name__}: {e}"[:400], transient_nonfinite=0)
         row["transient_s"] = time.perf_counter() - t0
@@ -168,6 +170,8 @@ def main():
         row = run_case(case, num, i if i < args.transients else None, steady=not args.transients_only)
         rows.append(row)
         tr = f" transient {row['transient']} ({row['transient_s']:.1f} s)" if "transient" in row else ""
+        if row.get("fallback_time") is not None:
+            tr += f" [BDF2 from t = {row['fallback_time']:.4g} s]"
         print(f"{i:4d} {case.name:28s} h={row['h_rms']:.2e} E={row['E']:.2e} w={row['load']:.3g} "
               f"steady {row['steady']} ({row['steady_s']:.1f} s){tr}"
               + (f"  [{row.get('regime')} v={row.get('speed')}] {row.get('error', '')[:160]}"
@@ -192,13 +196,16 @@ def main():
     n_steady = sum(r["steady"] != "skipped" for r in rows)
     print(f"{'steady Stribeck curves':24s}{n_steady:7d}{len(steady_fail):8d}   by regime: "
           + (", ".join(f"{k} {v}" for k, v in sorted(by_regime.items())) or "-"))
-    print(f"{'transients':24s}{len(trans):7d}{len(trans_fail):8d}")
+    n_fb = sum(r.get("fallback_time") is not None for r in trans)
+    print(f"{'transients':24s}{len(trans):7d}{len(trans_fail):8d}   {n_fb} of them finished through the "
+          "L-stable (BDF2) fallback")
     print(f"non-finite values: {nonfinite}")
     print(f"time per steady curve: median {np.median(times):.2f} s, max {times.max():.1f} s (first calls "
           f"include compiling); total {wall:.0f} s")
     write_json(args.out, {"machine": m, "cells": args.cells, "seed": args.seed, "speeds": SPEEDS.tolist(),
                           "rows": rows, "steady_failed": len(steady_fail), "by_regime": by_regime,
                           "transients": len(trans), "transient_failed": len(trans_fail), "nonfinite": nonfinite,
+                          "transient_fallbacks": n_fb,
                           "wall_s": wall})
 
 
