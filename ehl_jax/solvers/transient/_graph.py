@@ -354,7 +354,8 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
     codes = np.concatenate([[0], 4 * euler.astype(int)])
     nodes_w, codes_w = pad_nodes(fine_t, codes, size=len(nodes_p))
     sc_a = {k: jnp.asarray(np.asarray(getattr(result, k))[a]) for k in SC_KEYS}
-    w = dict(ctrl, progress=0.0, bdf2=1.0 if on_bdf2 else 0.0, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf, s=np.inf, growth=np.inf, adapt=0.0,
+    w = dict(ctrl, progress=0.0, bdf2=1.0 if on_bdf2 else 0.0, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf,
+             s=np.inf, growth=np.inf, adapt=0.0,
              dt_prev=float(t[a] - t[a - 1]) if a > 0 else 0.0, startup=0.0, restart=1.0 if a == 0 else 0.0,
              limit=float(size))
     w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}

@@ -44,8 +44,8 @@ class TransientResult:
     fields ``gap, p_fluid, p_cont, shear_stress, contact_area`` (k, N). ``states`` (n_t, 2N+1) solver states.
     ``error_estimate``: dict (``mu_abs``, ``mu_rel``, ``window``, ``order``, ``method``), or None.
     ``fallback_time`` (s): the time from which a Crank–Nicolson run (engine "graph") went on with BDF2 because a
-    step would not converge even with implicit-Euler sub-steps (a :class:`~ehl_jax.ConvergenceWarning` says so);
-    NaN when the run kept its method. ``result`` (:class:`~ehl_jax.RESULTS`): ``successful``, or, for a run with
+    step would not converge even with implicit-Euler sub-steps (a :class:`~ehl_jax.ConvergenceWarning` says so;
+    0 when the whole run was repeated with BDF2); NaN when the run kept its method. ``result`` (:class:`~ehl_jax.RESULTS`): ``successful``, or, for a run with
     ``throw=False`` that stopped early, ``step_failed`` or ``max_steps_reached`` (the arrays then end at the last
     accepted step, ``message`` says where and why and ``failure`` is the error that was not raised).
     """
@@ -126,7 +126,8 @@ class TransientResult:
         return self.state_at(-1)
 
 
-# results pass through jax.jit / jax.vmap (engine "graph"): every field is a child except the method and numerics
+# results pass through jax.jit / jax.vmap (engine "graph"): every field is a child except the static method,
+# numerics and message, and the host-only failure
 _META = ("method", "numerics", "message")
 _HOST = ("failure",)  # host-only (an exception object): not a pytree child; None after a pytree round trip
 _CHILDREN = tuple(f.name for f in dataclasses.fields(TransientResult) if f.name not in _META + _HOST)
