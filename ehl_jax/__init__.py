@@ -17,7 +17,20 @@ from .errors import (
 )
 from .fitting import grad, value_and_grad
 from .kinematics import AccelDecel, Constant, MultiRamp, Piecewise, Sinus, parse_kinematics
-from .line_contact.grid import Numerics
+from .line_contact import (
+    CHKS,
+    Central,
+    Complementarity,
+    CouetteScheme,
+    DenseLU,
+    ElasticLU,
+    FischerBurmeister,
+    LinearSolver,
+    Numerics,
+    SchurLU,
+    Upwind,
+    Upwind2,
+)
 from .presets import PRESETS
 from .roughness import SelfAffine, Tabulated, fit_self_affine, from_topography, load_psd_csv
 from .solvers.status import RESULTS
@@ -29,7 +42,8 @@ __version__ = "0.1.0"
 
 __all__ = [
     "Case", "PRESETS", "Numerics", "SelfAffine", "Tabulated", "from_topography", "fit_self_affine",
-    "load_psd_csv",
+    "load_psd_csv", "CouetteScheme", "Upwind2", "Upwind", "Central", "Complementarity", "CHKS", "FischerBurmeister",
+    "LinearSolver", "ElasticLU", "SchurLU", "DenseLU",
     "tables", "CaseTables", "steady", "stribeck", "SteadyState", "StribeckResult", "RESULTS",
     "grad", "value_and_grad", "transient", "TransientResult", "TransientState", "time_grid", "refine_grid",
     "Sinus", "MultiRamp", "AccelDecel", "Piecewise", "Constant", "parse_kinematics",

@@ -71,6 +71,30 @@ def test_numerics_rejects_unknown_options():
         ej.Numerics(linear_solver="qr")
     with pytest.raises(ValueError, match="complementarity"):
         ej.Numerics(complementarity="min")
+    with pytest.raises(ej.ParameterError, match="Numerics.couette.*'upwind2' \\(Upwind2\\(\\)\\)"):
+        ej.Numerics(couette=2)
+    with pytest.raises(ej.ParameterError, match="Numerics.linear_solver"):
+        ej.Numerics(linear_solver=ej.Upwind())  # a scheme of another kind
+
+
+def test_numerics_choices_are_objects_and_the_names_are_shorthands():
+    """A name and its object give the same Numerics (equal and of equal hash, so one compiled program serves both)
+    and the same residual; every scheme of a kind is reachable by its name, default first."""
+    pairs = [("couette", ej.CouetteScheme, [ej.Upwind2(), ej.Upwind(), ej.Central()]),
+             ("complementarity", ej.Complementarity, [ej.CHKS(), ej.FischerBurmeister()]),
+             ("linear_solver", ej.LinearSolver, [ej.ElasticLU(), ej.SchurLU(), ej.DenseLU()])]
+    default = ej.Numerics()
+    for field, kind, objects in pairs:
+        assert [c.name for c in kind.choices()] == [str(o) for o in objects], field
+        assert getattr(default, field) == objects[0], field
+        for obj in objects:
+            a, b = ej.Numerics(n_cells=40, **{field: obj}), ej.Numerics(n_cells=40, **{field: obj.name})
+            assert a == b and hash(a) == hash(b) and isinstance(getattr(b, field), type(obj)), (field, obj)
+    ct = CaseTables(table_for(CASE), CASE.replace(name=""))
+    m_obj = Model.build(ct, 1e-3, ej.Numerics(n_cells=40, couette=ej.Central(), complementarity=ej.FischerBurmeister()))
+    m_str = Model.build(ct, 1e-3, ej.Numerics(n_cells=40, couette="central", complementarity="fb"))
+    y = jnp.concatenate([jnp.full(40, -3.0), jnp.full(40, 0.1), jnp.ones(1)])
+    assert np.array_equal(np.asarray(m_obj.residual(y, 1e-3)), np.asarray(m_str.residual(y, 1e-3)))
 
 
 def test_ncp_functions_vanish_exactly_on_the_smoothed_complementarity_set():

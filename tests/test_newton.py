@@ -42,6 +42,30 @@ def test_the_status_has_no_derivative():
     np.testing.assert_allclose(g, [0.5 / np.sqrt(2.0) * (1.0 + 3.0), np.sqrt(2.0)], rtol=1e-12)
 
 
+def test_a_failed_guess_is_retried_from_the_next_and_the_root_keeps_its_derivatives():
+    """``retry_from``: y² = θ from y = 0 (a singular Jacobian: the residual-step fallback, then Newton, do not reach
+    the tolerance in 3 iterations) fails; the second guess converges to √θ and the status is that of the second
+    attempt. The derivative is the implicit one, d√θ/dθ = 1/(2√θ), in forward and
+    reverse mode through the retry loop; with max_iter = 0 nothing is retried."""
+    F = lambda y, th: y**2 - th  # noqa: E731
+
+    def solve(th, max_iter=3):
+        return newton_solve(F, jnp.array([0.0]), th, tol=1e-13, max_iter=max_iter, max_dlog=2.0, n_log=0,
+                            retry_from=jnp.array([[1.0]]))
+
+    th = jnp.array([2.0])
+    alone = newton_solve(F, jnp.array([0.0]), th, tol=1e-13, max_iter=3, max_dlog=2.0, n_log=0)[1]
+    assert not bool(alone.converged)
+    y, st = jax.jit(solve)(th)
+    assert bool(st.converged) and float(y[0]) == pytest.approx(np.sqrt(2.0), rel=1e-13)
+    assert 0 < int(st.iterations) <= 3  # the second attempt's count
+    d = 0.5 / np.sqrt(2.0)
+    assert float(jax.jit(jax.jacfwd(lambda t: solve(t)[0]))(th)[0, 0]) == pytest.approx(d, rel=1e-12)
+    assert float(jax.jit(jax.grad(lambda t: solve(t)[0][0]))(th)[0]) == pytest.approx(d, rel=1e-12)
+    y0, st0 = jax.jit(lambda t: solve(t, max_iter=0))(th)
+    assert not bool(st0.converged) and float(y0[0]) == 0.0 and int(st0.iterations) == 0
+
+
 CASE = ej.Case.preset("default")
 
 

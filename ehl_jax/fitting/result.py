@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._typing import Float
 from ..case import FIELDS
 from ..errors import ConvergenceError, EhlError
 
@@ -51,10 +52,10 @@ class FitResult:
     initial: dict
     std_errors: dict
     rel_std_errors: dict
-    covariance: np.ndarray
-    correlation: np.ndarray
+    covariance: Float[np.ndarray, "params params"]
+    correlation: Float[np.ndarray, "params params"]
     loss: float
-    loss_history: np.ndarray
+    loss_history: Float[np.ndarray, " iterations"]
     residuals: list
     model: list
     initial_model: list
@@ -69,7 +70,7 @@ class FitResult:
     at_bounds: dict
     method: str
     seconds: float
-    jacobian: np.ndarray = field(repr=False, default=None)
+    jacobian: Float[np.ndarray, "points params"] | None = field(repr=False, default=None)
     error_mode: str = "relative"
     grid_check: dict | None = None
     grid_check_note: str = ""

@@ -12,45 +12,49 @@ import equinox as eqx
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
+from .linear_solvers import LinearSolver, as_linear_solver
+from .reynolds import Complementarity, CouetteScheme, as_complementarity, as_couette
 
 
 class Numerics(eqx.Module):
-    """Discretisation and solver options (static).
+    """Discretisation and solver options (static: each distinct value compiles its own programs).
 
     n_cells: number of cells; domain: half-width of the domain in units of ℓ; stretch: κ of the sinh mapping
-    (0 < κ; larger = finer centre); couette: "upwind2" (second-order upwind, default), "upwind" (first order)
-    or "central" (the seed's central differences) — see :mod:`ehl_jax.line_contact.reynolds`; phi_floor: conductance floor, K = ū³φ_p + φ_floor h_rms³ (a leak
-    through a gap of φ_floor^⅓ h_rms), so that percolated (A/A0 ≥ ½) regions, where ū³φ_p = 0, stay well posed
-    (spec §16 item 2); complementarity: the smoothed NCP function of the cavitation condition, "chks" (smoothed
-    minimum, default) or "fb" (Fischer–Burmeister) — both solve p·R = ε², so they have the same solution; chks
-    needs fewer Newton iterations where the cavitation front moves (see :mod:`ehl_jax.line_contact.reynolds`);
-    fb_eps: its smoothing ε (the name is kept from when FB was the only choice); tol: max-norm tolerance on every scaled residual; max_iter: Newton iterations;
-    max_dlog: largest change of ln p_cont per Newton step; linear_solver: "elastic" (eliminate the pressure through
-    the gap rows with the inverse log-kernel matrix, then an (N+1)² LU; default), "schur" (eliminate the fluid
-    pressure through the tridiagonal ∂R/∂P block, then an (N+1)² LU) or "dense" (LU of the whole (2N+1)² Jacobian) —
-    see :meth:`ehl_jax.line_contact.model.Model.linear_solver`.
+    (0 < κ; larger = finer centre); couette: the :class:`~ehl_jax.line_contact.reynolds.CouetteScheme` of the
+    Couette flux — ``Upwind2()`` ("upwind2", second-order upwind, default), ``Upwind()`` ("upwind", first order) or
+    ``Central()`` ("central", the seed's central differences); phi_floor: conductance floor, K = ū³φ_p + φ_floor h_rms³
+    (a leak through a gap of φ_floor^⅓ h_rms), so that percolated (A/A0 ≥ ½) regions, where ū³φ_p = 0, stay well
+    posed (spec §16 item 2); complementarity: the :class:`~ehl_jax.line_contact.reynolds.Complementarity` (smoothed
+    NCP function) of the cavitation condition — ``CHKS()`` ("chks", smoothed minimum, default) or
+    ``FischerBurmeister()`` ("fb") — both solve p·R = ε², so they have the same solution; chks needs fewer Newton
+    iterations where the cavitation front moves (see :mod:`ehl_jax.line_contact.reynolds`); fb_eps: the smoothing ε
+    of either; tol: max-norm tolerance on every scaled residual; max_iter: Newton iterations; max_dlog: largest
+    change of ln p_cont per Newton step; linear_solver: the
+    :class:`~ehl_jax.line_contact.linear_solvers.LinearSolver` of Newton's systems — ``ElasticLU()`` ("elastic":
+    eliminate the pressure through the gap rows with the inverse log-kernel matrix, then an (N+1)² LU; default),
+    ``SchurLU()`` ("schur": eliminate the fluid pressure through the tridiagonal ∂R/∂P block, then an (N+1)² LU) or
+    ``DenseLU()`` ("dense": LU of the whole (2N+1)² Jacobian) — see
+    :meth:`ehl_jax.line_contact.model.Model.linear_solver`.
+
+    The three scheme fields take the objects or their names; they hold the objects (``str()`` of one gives its
+    name).
     """
 
     n_cells: int = eqx.field(static=True, default=320)
     domain: float = eqx.field(static=True, default=16.0)
     stretch: float = eqx.field(static=True, default=4.5)
-    couette: str = eqx.field(static=True, default="upwind2")
+    couette: CouetteScheme = eqx.field(static=True, default="upwind2", converter=as_couette)
     phi_floor: float = eqx.field(static=True, default=1e-6)
     fb_eps: float = eqx.field(static=True, default=1e-9)
     tol: float = eqx.field(static=True, default=1e-9)
     max_iter: int = eqx.field(static=True, default=100)
     max_dlog: float = eqx.field(static=True, default=2.0)
-    linear_solver: str = eqx.field(static=True, default="elastic")
-    complementarity: str = eqx.field(static=True, default="chks")
+    linear_solver: LinearSolver = eqx.field(static=True, default="elastic", converter=as_linear_solver)
+    complementarity: Complementarity = eqx.field(static=True, default="chks", converter=as_complementarity)
 
     def __check_init__(self):
         from ..errors import ParameterError
 
-        choices = dict(couette=("upwind2", "upwind", "central"), linear_solver=("elastic", "schur", "dense"),
-                       complementarity=("chks", "fb"))
-        for name, ok in choices.items():
-            if getattr(self, name) not in ok:
-                raise ParameterError(f"Numerics.{name}", getattr(self, name), "", " or ".join(map(repr, ok)))
         if int(self.n_cells) < 8:
             raise ParameterError("Numerics.n_cells", self.n_cells, "cells", "an integer >= 8")
         for name in ("domain", "stretch", "fb_eps", "tol", "max_dlog"):

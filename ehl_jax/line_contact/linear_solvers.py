@@ -1,18 +1,67 @@
 """Linear solvers of Newton's systems J(y)·d = b for the line-contact residual (``Numerics.linear_solver``).
 
-Each takes the :class:`~ehl_jax.line_contact.model.Model`, the sliding speed v (m/s) and the optional θ-method
-step data, and returns ``(factor, solve)``: ``factor(y)`` builds the factorisation at the state y, and
-``solve(f, rhs)`` applies it. The schemes, and why "elastic" is the default, are described in
-:meth:`ehl_jax.line_contact.model.Model.linear_solver`.
+A solver is a small immutable object (:class:`LinearSolver`: :class:`ElasticLU`, :class:`SchurLU`,
+:class:`DenseLU`; their names "elastic", "schur", "dense" are accepted as shorthands). Called with the
+:class:`~ehl_jax.line_contact.model.Model`, the sliding speed v (m/s) and the optional θ-method step data, it returns
+``(factor, solve)``: ``factor(y)`` builds the factorisation at the state y, and ``solve(f, rhs)`` applies it. The
+schemes, and why "elastic" is the default, are described in :meth:`ehl_jax.line_contact.model.Model.linear_solver`.
 """
 
 from __future__ import annotations
+
+from typing import ClassVar
 
 import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
 from .elasticity import elastic_operators
+from .reynolds import _Choice, _choose
+
+
+class LinearSolver(_Choice):
+    """A factorisation scheme of the line-contact Jacobian. ``kernel_inverse``: whether it uses the inverse
+    log-kernel operators (:func:`~ehl_jax.line_contact.elasticity.elastic_operators`), which the solvers then build
+    once per grid pattern."""
+
+    kernel_inverse: ClassVar[bool] = False
+
+    def __call__(self, model, v, tr=None):
+        """``(factor, solve)`` for the model at sliding speed v (m/s), with the θ-step data ``tr`` or None."""
+        raise NotImplementedError
+
+
+class ElasticLU(LinearSolver):
+    """Eliminate the total pressure through the gap rows with the kernel inverse, then an (N+1)² LU (default)."""
+
+    name: ClassVar[str] = "elastic"
+    kernel_inverse: ClassVar[bool] = True
+
+    def __call__(self, model, v, tr=None):
+        return elastic_solver(model, v, tr)
+
+
+class SchurLU(LinearSolver):
+    """Eliminate the fluid pressure through the tridiagonal Reynolds block, then an (N+1)² LU."""
+
+    name: ClassVar[str] = "schur"
+
+    def __call__(self, model, v, tr=None):
+        return schur_solver(model, v, tr)
+
+
+class DenseLU(LinearSolver):
+    """Partial-pivoting LU of the whole (2N+1)² Jacobian (the reference)."""
+
+    name: ClassVar[str] = "dense"
+
+    def __call__(self, model, v, tr=None):
+        return dense_solver(model, v, tr)
+
+
+def as_linear_solver(value) -> LinearSolver:
+    """A :class:`LinearSolver` from itself or its name ("elastic", "schur", "dense")."""
+    return _choose(LinearSolver, value, "Numerics.linear_solver")
 
 
 def _thomas_t(lo, di, up, B):
@@ -93,7 +142,7 @@ def schur_solver(model, v, tr):
             out = out + Zp[b_ - o : b_ - o + N] * (dp[:, None] if Z.ndim > 1 else dp)
         return out
 
-    b_ = 2 if model.num.couette == "upwind2" else 1
+    b_ = model.num.couette.half_bandwidth
 
     def factor(y):
         B = model._blocks(y, v, tr)
@@ -130,7 +179,7 @@ def elastic_solver(model, v, tr):
     pr = model.p_ref
     ops = elastic_operators(model.grid) if model.ops is None else model.ops
     KT, k0 = ops.Kinv_t, ops.k0
-    b_ = 2 if model.num.couette == "upwind2" else 1
+    b_ = model.num.couette.half_bandwidth
     idx = jnp.arange(n)
     zero = jnp.zeros(1)
 
@@ -183,5 +232,3 @@ def elastic_solver(model, v, tr):
 
     return factor, solve
 
-
-SOLVERS = {"elastic": elastic_solver, "schur": schur_solver, "dense": dense_solver}

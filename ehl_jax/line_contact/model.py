@@ -24,7 +24,7 @@ from .. import _config  # noqa: F401
 from ..rheology import is_newtonian, viscosity
 from .elasticity import ElasticOperators, elastic_gap, elastic_operators, influence_matrix
 from .grid import Grid, Numerics, length_scale, make_grid
-from .reynolds import COMPLEMENTARITY, face_fluxes, net_outflow
+from .reynolds import face_fluxes, net_outflow
 
 #: relative round-off allowance of the gap rows in the convergence test (:meth:`Model.test_weights`): of the local
 #: gap, and of the elastic displacement scale 4w/(π²E*)
@@ -56,7 +56,7 @@ class Model(eqx.Module):
         influence matrix (and the kernel inverse of the "elastic" solver), if already at hand — they depend on the
         grid only through x/ℓ, i.e. on ``num`` alone (:func:`unit_elastic_operators`); else built here."""
         grid = make_grid(length_scale(ct.case, speed_for_grid), num)
-        if ops is None and M is None and num.linear_solver == "elastic":
+        if ops is None and M is None and num.linear_solver.kernel_inverse:
             ops = elastic_operators(grid)
         if ops is not None:
             return cls(ct=ct, grid=grid, M=ops.M, num=num, ops=ops)
@@ -114,7 +114,7 @@ class Model(eqx.Module):
         if tr is not None:
             out = self.grid.dx * (F["gap"] - tr.gap_prev) / tr.dt + tr.theta * out + (1.0 - tr.theta) * tr.out_prev
             Q = Q + self.grid.dx * F["gap"] / tr.dt
-        return COMPLEMENTARITY[self.num.complementarity](P, out / Q, self.num.fb_eps)
+        return self.num.complementarity(P, out / Q, self.num.fb_eps)
 
     def residual(self, y, v, tr: Transient | None = None):
         """Scaled residual vector (2N+1,) at sliding speed v (m/s); with ``tr`` the θ-method time step."""
@@ -151,7 +151,7 @@ class Model(eqx.Module):
             # diagonal o (J[i, i+o]) for o = −b … b, each of length n (entries past the ends are zero)
             return [jnp.where((idx + o >= 0) & (idx + o < n), cols[(idx + o) % nc, idx], 0.0) for o in range(-b, b + 1)]
 
-        b = 2 if self.num.couette == "upwind2" else 1  # half-bandwidth of ∂R/∂ln π
+        b = self.num.couette.half_bandwidth  # of ∂R/∂ln π
         dl = colour_cols(lambda a: self._reynolds_rows(a, P, lu, v, tr), lp, b)
         J_rl = jnp.zeros((n, n))
         for o, d in zip(range(-b, b + 1), dl):
@@ -179,22 +179,20 @@ class Model(eqx.Module):
     def linear_solver(self, v, tr: Transient | None = None):
         """``(factor, solve)`` for Newton's linear systems J(y)·d = b, by the scheme of ``Numerics.linear_solver``.
 
-        "elastic" (default): eliminate the total pressure through the gap rows. With M = K − 1 k0ᵀ (K the plain
+        :class:`~ehl_jax.line_contact.linear_solvers.ElasticLU` ("elastic", default): eliminate the total pressure through the gap rows. With M = K − 1 k0ᵀ (K the plain
         log-kernel matrix, invertible, its inverse built once per grid pattern) the gap rows
         D dl + (k/h) M q − du = b_g, q = ∂p_c/∂ln π · dl + p_ref dP, give q = (h/k) K⁻¹(b_g − D dl + dU) with
         dU = du + (k/h) k0ᵀ q; the Reynolds and load rows then leave an (N+1)² system in (dl, dU),
         (k/h) p_ref ∂R/∂ln π − (k/h) ∂R/∂P diag(∂p_c/∂ln π) − ∂R/∂P K⁻¹ D (the load row's ∂p_c terms cancel):
         one tridiagonal-times-dense product, banded updates and an (N+1)² LU; no inverse of ∂R/∂P is needed.
-        "schur": eliminate the fluid pressure through the Reynolds rows, whose ∂R/∂P block is
+        :class:`~ehl_jax.line_contact.linear_solvers.SchurLU` ("schur"): eliminate the fluid pressure through the Reynolds rows, whose ∂R/∂P block is
         tridiagonal — dP = z − X·dln π with X = (∂R/∂P)⁻¹ ∂R/∂ln π, z = (∂R/∂P)⁻¹ b_R — leaving the (N+1)² system
         diag(dgap/h) + (k/h) (M diag(∂p_c/∂ln π) − p_ref Y ∂R/∂ln π) in (ln π, u0), Y = M (∂R/∂P)⁻¹: a tridiagonal
         solve with N right-hand sides (a Thomas sweep without pivoting: ∂R/∂P must be diagonally dominant), banded
         products and an (N+1)² LU. Same LU size as "elastic", a slower factorisation (benchmarks/stribeck.py).
-        "dense": partial-pivoting LU of the whole Jacobian (the reference).
+        :class:`~ehl_jax.line_contact.linear_solvers.DenseLU` ("dense"): partial-pivoting LU of the whole Jacobian (the reference).
         """
-        from .linear_solvers import SOLVERS
-
-        return SOLVERS[self.num.linear_solver](self, v, tr)
+        return self.num.linear_solver(self, v, tr)
 
     def test_weights(self, y):
         """Factors of |residual| in the convergence test (the Newton iterates do not depend on them): 1, except for

@@ -5,49 +5,132 @@ Face flux (m²/s), x-direction:
     J = −((ū³φ_p + φ_floor h_rms³)/(12η)) ∂p_fluid/∂x + ½ v S,   S = ū + h_rms φ_s,
 
 where φ_s carries the placement sign (spec §7.4): for roughness on the sliding surface the flux is ½v(2ū − U_s).
-Face conductivities are harmonic means (robust near percolation); the Couette term is upwinded by the sign of v:
-"upwind2" (second-order linear upwind, default), "upwind" (first order: monotone at any Péclet number but its
-numerical diffusion costs ~4 % in film thickness at 200 cells), or "central" (the seed's scheme; second order,
-may oscillate where the film is stiffly coupled to the pressure). Written with
+Face conductivities are harmonic means (robust near percolation); the Couette term is upwinded by the sign of v,
+by a :class:`CouetteScheme` (``Numerics.couette``): :class:`Upwind2` ("upwind2", second-order linear upwind, default),
+:class:`Upwind` ("upwind", first order: monotone at any Péclet number but its numerical diffusion costs ~4 % in film
+thickness at 200 cells), or :class:`Central` ("central", the seed's scheme; second order, may oscillate where the
+film is stiffly coupled to the pressure). Written with
 v⁺ = max(v, 0) and v⁻ = min(v, 0), the residual and its Jacobian in the state are continuous through v = 0
 (spec §16 item 4). Boundary faces carry p_fluid = 0 (ambient, fully flooded) and zero-gradient S.
 
 Cavitation is the complementarity p_fluid ≥ 0, outflow residual ≥ 0, product zero, written as one smooth equation
-per cell by an NCP function with smoothing ε (:func:`chks`, default, or :func:`fischer_burmeister`; both solve
-p·R = ε²).
+per cell by a :class:`Complementarity` function with smoothing ε (``Numerics.complementarity``: :class:`CHKS`, "chks",
+default, or :class:`FischerBurmeister`, "fb"; both solve p·R = ε²).
+
+The schemes are small immutable objects (static fields of :class:`~ehl_jax.line_contact.grid.Numerics`); their
+names are accepted as shorthands wherever a scheme is.
 """
 
 from __future__ import annotations
 
+from typing import ClassVar
+
+import equinox as eqx
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
 
 
-def face_fluxes(p, gap, S, K, v, grid, eta, couette: str = "upwind2"):
-    """Fluxes through the N+1 faces (m²/s) and the Poiseuille face conductances K/(12η Δx) (m/(Pa s))."""
+def _choose(kind: type, value, field: str):
+    """The instance of the ``kind`` subclass named ``value`` (or ``value`` itself if it is one already); an unknown
+    name raises :class:`~ehl_jax.errors.ParameterError` naming ``field`` and the accepted names."""
+    if isinstance(value, kind):
+        return value
+    names = {c.name: c for c in kind.choices()}
+    if isinstance(value, str) and value in names:
+        return names[value]()
+    from ..errors import ParameterError
+
+    ok = " or ".join(f"{n!r} ({c.__name__}())" for n, c in names.items())
+    raise ParameterError(field, value, "", f"a {kind.__name__}: {ok}")
+
+
+class _Choice(eqx.Module):
+    """A discretisation choice: an immutable, hashable object (a static field of a compiled program), with the
+    shorthand ``name``; ``str()`` gives the name."""
+
+    name: ClassVar[str] = ""
+
+    @classmethod
+    def choices(cls) -> list:
+        """The concrete schemes of this kind, default first."""
+        out = []
+        for sub in cls.__subclasses__():
+            out += ([sub] if sub.name else []) + sub.choices()
+        return out
+
+    def __str__(self) -> str:
+        return self.name
+
+
+class CouetteScheme(_Choice):
+    """Face value of the Couette flux ½vS at the N−1 interior faces (``Numerics.couette``).
+
+    ``half_bandwidth``: how many cells on each side a face value reaches, i.e. the half-bandwidth of the Reynolds
+    rows' Jacobian in the mean gap (the structured Jacobian and linear solvers colour their columns by it)."""
+
+    half_bandwidth: ClassVar[int] = 1
+
+    def interior(self, S, gap, v, grid):
+        """½ v S_face at the interior faces (m²/s), from the cell values S (m) and mean gaps ``gap`` (m)."""
+        raise NotImplementedError
+
+
+class Upwind2(CouetteScheme):
+    """Second-order linear upwind (default): S extrapolated to the face from the two upstream cells (first order at
+    the domain ends), kept from going negative by :func:`_positive_face`."""
+
+    name: ClassVar[str] = "upwind2"
+    half_bandwidth: ClassVar[int] = 2
+
+    def interior(self, S, gap, v, grid):
+        x, f = grid.x, grid.faces
+        vp, vm = jnp.maximum(v, 0.0), jnp.minimum(v, 0.0)
+        xf = f[1:-1]
+        slope_l = jnp.concatenate([jnp.zeros(1), (S[1:-1] - S[:-2]) / (x[1:-1] - x[:-2])])  # for cells 0..N-2
+        slope_r = jnp.concatenate([(S[2:] - S[1:-1]) / (x[2:] - x[1:-1]), jnp.zeros(1)])  # for cells 1..N-1
+        S_up_l = _positive_face(S[:-1], (xf - x[:-1]) * slope_l, gap[:-1])
+        S_up_r = _positive_face(S[1:], (xf - x[1:]) * slope_r, gap[1:])
+        return 0.5 * (vp * S_up_l + vm * S_up_r)
+
+
+class Upwind(CouetteScheme):
+    """First-order upwind: monotone at any Péclet number, with numerical diffusion (~4 % in film thickness at 200
+    cells)."""
+
+    name: ClassVar[str] = "upwind"
+
+    def interior(self, S, gap, v, grid):
+        vp, vm = jnp.maximum(v, 0.0), jnp.minimum(v, 0.0)
+        return 0.5 * (vp * S[:-1] + vm * S[1:])
+
+
+class Central(CouetteScheme):
+    """Central differences, the seed's scheme: second order, may oscillate where the film is stiffly coupled to
+    the pressure."""
+
+    name: ClassVar[str] = "central"
+
+    def interior(self, S, gap, v, grid):
+        return 0.25 * v * (S[:-1] + S[1:])
+
+
+def as_couette(value) -> CouetteScheme:
+    """A :class:`CouetteScheme` from itself or its name ("upwind2", "upwind", "central")."""
+    return _choose(CouetteScheme, value, "Numerics.couette")
+
+
+def face_fluxes(p, gap, S, K, v, grid, eta, couette: CouetteScheme | str = "upwind2"):
+    """Fluxes through the N+1 faces (m²/s) and the Poiseuille face conductances K/(12η Δx) (m/(Pa s)), from the
+    fluid pressure p (Pa), mean gap (m), Couette film S (m) and conductance K (m³) of the N cells, at sliding speed
+    v (m/s) and viscosity eta (Pa s)."""
     x, f = grid.x, grid.faces
     Kf = 2.0 * K[1:] * K[:-1] / (K[1:] + K[:-1])
     dxc = x[1:] - x[:-1]
     G_in = Kf / (12.0 * eta * dxc)
     G_l = K[0] / (12.0 * eta * (x[0] - f[0]))
     G_r = K[-1] / (12.0 * eta * (f[-1] - x[-1]))
-    vp, vm = jnp.maximum(v, 0.0), jnp.minimum(v, 0.0)
-    if couette == "upwind":
-        S_in = 0.5 * (vp * S[:-1] + vm * S[1:])
-    elif couette == "upwind2":
-        # second-order upwind: linear extrapolation to the face from the two upstream cells (first order at the
-        # domain ends)
-        xf = f[1:-1]
-        slope_l = jnp.concatenate([jnp.zeros(1), (S[1:-1] - S[:-2]) / (x[1:-1] - x[:-2])])  # for cells 0..N-2
-        slope_r = jnp.concatenate([(S[2:] - S[1:-1]) / (x[2:] - x[1:-1]), jnp.zeros(1)])  # for cells 1..N-1
-        S_up_l = _positive_face(S[:-1], (xf - x[:-1]) * slope_l, gap[:-1])
-        S_up_r = _positive_face(S[1:], (xf - x[1:]) * slope_r, gap[1:])
-        S_in = 0.5 * (vp * S_up_l + vm * S_up_r)
-    elif couette == "central":
-        S_in = 0.25 * v * (S[:-1] + S[1:])
-    else:
-        raise ValueError(f"unknown couette scheme {couette!r}; use 'upwind2', 'upwind' or 'central'")
+    S_in = as_couette(couette).interior(S, gap, v, grid)
     J_in = -G_in * (p[1:] - p[:-1]) + S_in
     J_l = -G_l * (p[0] - 0.0) + 0.5 * v * S[0]
     J_r = -G_r * (0.0 - p[-1]) + 0.5 * v * S[-1]
@@ -86,6 +169,37 @@ def net_outflow(J):
     return J[1:] - J[:-1]
 
 
+class Complementarity(_Choice):
+    """A smoothed NCP function φ(a, b; ε) of the cavitation condition (``Numerics.complementarity``): zero iff
+    a ≥ 0, b ≥ 0 and a·b = ε²."""
+
+    def __call__(self, a, b, eps):
+        raise NotImplementedError
+
+
+class CHKS(Complementarity):
+    """The smoothed minimum (default), :func:`chks`."""
+
+    name: ClassVar[str] = "chks"
+
+    def __call__(self, a, b, eps):
+        return chks(a, b, eps)
+
+
+class FischerBurmeister(Complementarity):
+    """The smoothed Fischer–Burmeister function, :func:`fischer_burmeister`."""
+
+    name: ClassVar[str] = "fb"
+
+    def __call__(self, a, b, eps):
+        return fischer_burmeister(a, b, eps)
+
+
+def as_complementarity(value) -> Complementarity:
+    """A :class:`Complementarity` from itself or its name ("chks", "fb")."""
+    return _choose(Complementarity, value, "Numerics.complementarity")
+
+
 def fischer_burmeister(a, b, eps):
     """Smoothed FB function: zero iff a ≥ 0, b ≥ 0, a·b = ε² (→ complementarity as ε → 0)."""
     return a + b - jnp.sqrt(a * a + b * b + 2.0 * eps * eps)
@@ -101,5 +215,3 @@ def chks(a, b, eps):
     the Newton tolerance (μ within 2e-7 relative)."""
     return a + b - jnp.sqrt((a - b) ** 2 + 4.0 * eps * eps)
 
-
-COMPLEMENTARITY = {"chks": chks, "fb": fischer_burmeister}

@@ -87,7 +87,8 @@ def _at_root_jvp(primals, tangents, *, F, linsolve):
 
 
 def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_dlog: float, n_log: int,
-                 chord: int = 4, linsolve: Callable | None = None, weights: Callable | None = None):
+                 chord: int = 4, linsolve: Callable | None = None, weights: Callable | None = None,
+                 retry_from=None):
     """Solve F(y, args) = 0 from y0; the root is differentiable in ``args`` (any pytree; its inexact arrays) by
     the implicit function theorem. ``n_log``: the first n_log entries are logarithms (step-limited);
     ``linsolve(args)`` → ``(factor(y), solve(factors, b))`` for the linear systems J(y)·d = b (default: LU of
@@ -102,6 +103,13 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
 
     ``weights(y, args)``: per-equation factors (≤ 1) of |F| in the convergence test max|w·F| ≤ tol (default 1),
     for equations whose round-off floor would otherwise reach the tolerance; the iterates do not depend on them.
+
+    ``retry_from`` (m, n): further guesses, each solved in turn while the solves before it failed (and
+    ``max_iter`` > 0); the result and status are those of the last attempt. The attempts are one loop around one
+    iteration, so the compiled program holds a single copy of the solver: each copy costs seconds of XLA compile.
+
+    The program holds one copy of the residual and one linear solve per loop it appears in (the start, the damped
+    trial — its first try is the loop's first pass, not a separate evaluation — and the chord steps).
     """
 
     if linsolve is None:
@@ -146,13 +154,16 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
                 t, _, _, nbar, k = s
                 return (nbar > (1.0 - 0.25 * t) * ndy) & (k < 20)
 
+            # the first trial (t = t0) is the loop's first pass (k = −1 → 0) and is kept for the test below
             def ls_body(s):
-                t, _, _, _, k = s
-                t = 0.5 * t
-                return (t, *trial(t), k + 1)
+                t, _, _, _, k, f0 = s
+                t = jnp.where(k < 0, t0, 0.5 * t)
+                out = trial(t)
+                return (t, *out, k + 1, jax.tree_util.tree_map(lambda a, b: jnp.where(k < 0, a, b), out, f0))
 
-            first = trial(t0)
-            t, rt, dbar, nbar, k = jax.lax.while_loop(ls_cond, ls_body, (t0, *first, 0))
+            blank = (r, dy, jnp.asarray(jnp.inf))
+            t, rt, dbar, nbar, k, first = jax.lax.while_loop(
+                lambda s: ls_cond(s[:5]) | (s[4] < 0), ls_body, (t0, *blank, jnp.asarray(-1), blank))
             accept = jnp.isfinite(nbar) & (nbar <= (1.0 - 0.25 * t) * ndy)
             # near the tolerance the monotonicity test can fail on round-off of the corrections (ln π of a
             # far-field gap of 10⁵ h_rms is ≈ −10⁵): there the first trial is taken if it halves the residual
@@ -195,5 +206,20 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
         rn = jnp.where(jnp.all(jnp.isfinite(r)), rnorm(y, r), jnp.inf)
         return y, NewtonStatus(rn <= tol, it.astype(jnp.int32), rn)
 
-    y, status = solve(jax.lax.stop_gradient(y0))
+    y0 = jax.lax.stop_gradient(y0)
+    if retry_from is None:
+        y, status = solve(y0)
+    else:
+        guesses = jnp.concatenate([y0[None], jax.lax.stop_gradient(jnp.asarray(retry_from, y0.dtype))])
+
+        def a_cond(c):
+            k, _, st = c
+            return (k < guesses.shape[0]) & ~st.converged & ((k == 0) | (jnp.asarray(max_iter) > 0))
+
+        def a_body(c):
+            k, _, _ = c
+            return (k + 1, *solve(guesses[k]))
+
+        none = NewtonStatus(jnp.asarray(False), jnp.asarray(0, jnp.int32), jnp.asarray(jnp.inf, y0.dtype))
+        _, y, status = jax.lax.while_loop(a_cond, a_body, (jnp.asarray(0), y0, none))
     return _at_root(y, args, F=F, linsolve=linsolve), status

@@ -25,6 +25,7 @@ import numpy as np
 
 from .. import _config  # noqa: F401
 from .._programs import exported
+from .._typing import AnyArray, Bool, Float, Int
 from ..case import SHAPE_IN_TABLES
 from ..errors import ConvergenceError, ParameterError
 from ..friction import FIELDS, SCALARS, observables
@@ -55,14 +56,16 @@ def _linsolve(args):
     return model.linear_solver(v, tr)
 
 
-def solve_state(model: Model, v, guess, tr: Transient | None = None, max_iter=None):
+def solve_state(model: Model, v, guess, tr: Transient | None = None, max_iter=None, retry_from=None):
     """Newton solve of the line-contact system at speed v (m/s), steady or (with ``tr``) one θ-method step;
     differentiable in the model's case, v and tr by the implicit function theorem. ``max_iter`` (may be traced)
-    overrides ``Numerics.max_iter``."""
+    overrides ``Numerics.max_iter``; ``retry_from``: a second guess, solved from where the first fails (see
+    :func:`~ehl_jax.solvers.newton.newton_solve`)."""
     num = model.num
     return newton_solve(_residual, guess, (model, v, tr), tol=num.tol,
                         max_iter=num.max_iter if max_iter is None else max_iter,
-                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve, weights=_weights)
+                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve, weights=_weights,
+                        retry_from=None if retry_from is None else retry_from[None])
 
 
 def _solve(model: Model, v, guess):
@@ -89,7 +92,7 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
     """
     ct = CaseTables(tab, case)
     # the same for every speed's grid (x/ℓ only): built once, not per speed
-    ops = unit_elastic_operators(num) if num.linear_solver == "elastic" else None
+    ops = unit_elastic_operators(num) if num.linear_solver.kernel_inverse else None
     M = unit_influence_matrix(num) if ops is None else None
 
     def step(carry, v):
@@ -101,9 +104,9 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
         w = jnp.where(n_ok >= 2, (sv - s1) / jnp.where(s1 != s2, s1 - s2, 1.0), 0.0)
         w = jnp.clip(w, 0.0, 2.0)
 
-        # after a failure: zero Newton iterations (a traced iteration cap, so that the solves need no outer lax.cond)
-        y, st = solve_state(model, v, g1 + w * (g1 - g2), max_iter=jnp.where(dead, 0, num.max_iter))
-        y, st = jax.lax.cond(st.converged | dead, lambda: (y, st), lambda: _solve(model, v, g1))
+        # the secant predictor, then the plain warm start where Newton fails from it (one solver in the compiled
+        # program serves both); after a failure the speed gets zero Newton iterations (a traced iteration cap)
+        y, st = solve_state(model, v, g1 + w * (g1 - g2), max_iter=jnp.where(dead, 0, num.max_iter), retry_from=g1)
         obs = observables(model, y, v)
         res = model.block_norms(model.residual(y, v), y)
         ok = st.converged
@@ -153,7 +156,7 @@ def _at_roots(case, tab, speeds, ys, ells, num: Numerics):
     iterations, and the implicit-function-theorem tangents of every root in the case's traced fields. Outputs as
     :func:`_march`."""
     ct = CaseTables(tab, case)
-    ops = unit_elastic_operators(num) if num.linear_solver == "elastic" else None
+    ops = unit_elastic_operators(num) if num.linear_solver.kernel_inverse else None
     M = unit_influence_matrix(num) if ops is None else None
 
     def step(_, inp):
@@ -350,28 +353,28 @@ class StribeckResult(eqx.Module):
     status of each solve; with ``throw=False`` a curve that did not converge everywhere is returned with it (and
     ``failures``: the error message of each failed speed) instead of raising."""
 
-    speed: np.ndarray
-    mu: object
-    mu_contact: object
-    mu_fluid: object
-    solid_load_ratio: object
-    contact_width: object
-    contact_area_ratio: object
-    min_gap: object
-    central_gap: object
-    u0: object
-    x: object
-    gap: object
-    p_fluid: object
-    p_cont: object
-    shear_stress: object
-    contact_area: object
-    iterations: object
-    residuals: object  # (n_speeds, 3): max-norm of gap, Reynolds, load residuals
-    states: object = eqx.field(repr=False, default=None)
-    ell: object = eqx.field(repr=False, default=None)
+    speed: Float[np.ndarray, " speeds"]
+    mu: Float[AnyArray, " speeds"]
+    mu_contact: Float[AnyArray, " speeds"]
+    mu_fluid: Float[AnyArray, " speeds"]
+    solid_load_ratio: Float[AnyArray, " speeds"]
+    contact_width: Float[AnyArray, " speeds"]
+    contact_area_ratio: Float[AnyArray, " speeds"]
+    min_gap: Float[AnyArray, " speeds"]
+    central_gap: Float[AnyArray, " speeds"]
+    u0: Float[AnyArray, " speeds"]
+    x: Float[AnyArray, "speeds cells"]
+    gap: Float[AnyArray, "speeds cells"]
+    p_fluid: Float[AnyArray, "speeds cells"]
+    p_cont: Float[AnyArray, "speeds cells"]
+    shear_stress: Float[AnyArray, "speeds cells"]
+    contact_area: Float[AnyArray, "speeds cells"]
+    iterations: Int[AnyArray, " speeds"]
+    residuals: Float[AnyArray, "speeds 3"]  # max-norm of the gap, Reynolds and load residuals
+    states: Float[AnyArray, "speeds unknowns"] | None = eqx.field(repr=False, default=None)
+    ell: Float[AnyArray, " speeds"] | None = eqx.field(repr=False, default=None)
     numerics: Numerics = eqx.field(repr=False, default=None, static=True)
-    converged: object = None
+    converged: Bool[AnyArray, " speeds"] | None = None
     failures: tuple = eqx.field(default=(), static=True)
 
     @property
@@ -391,28 +394,28 @@ class SteadyState(eqx.Module):
     """One steady state: scalars and fields in SI units, plus the solver state (for warm starts). A pytree (an
     equinox Module); ``converged`` is the status of its solve."""
 
-    speed: float
-    mu: object
-    mu_contact: object
-    mu_fluid: object
-    solid_load_ratio: object
-    contact_width: object
-    contact_area_ratio: object
-    min_gap: object
-    central_gap: object
-    u0: object
-    x: object
-    gap: object
-    p_fluid: object
-    p_cont: object
-    shear_stress: object
-    contact_area: object
-    iterations: object
-    residuals: object
-    state: object = eqx.field(repr=False, default=None)
-    ell: object = eqx.field(repr=False, default=None)
+    speed: Float[AnyArray, ""] | float
+    mu: Float[AnyArray, ""]
+    mu_contact: Float[AnyArray, ""]
+    mu_fluid: Float[AnyArray, ""]
+    solid_load_ratio: Float[AnyArray, ""]
+    contact_width: Float[AnyArray, ""]
+    contact_area_ratio: Float[AnyArray, ""]
+    min_gap: Float[AnyArray, ""]
+    central_gap: Float[AnyArray, ""]
+    u0: Float[AnyArray, ""]
+    x: Float[AnyArray, " cells"]
+    gap: Float[AnyArray, " cells"]
+    p_fluid: Float[AnyArray, " cells"]
+    p_cont: Float[AnyArray, " cells"]
+    shear_stress: Float[AnyArray, " cells"]
+    contact_area: Float[AnyArray, " cells"]
+    iterations: Int[AnyArray, ""]
+    residuals: Float[AnyArray, "3"]
+    state: Float[AnyArray, " unknowns"] | None = eqx.field(repr=False, default=None)
+    ell: Float[AnyArray, ""] | None = eqx.field(repr=False, default=None)
     numerics: Numerics = eqx.field(repr=False, default=None, static=True)
-    converged: object = None
+    converged: Bool[AnyArray, ""] | None = None
 
 
 #: pseudo-transient continuation: first and last implicit-Euler step (s), growth after a converged step, cut after
@@ -471,7 +474,7 @@ def _load_march(case, tab, v, loads, num: Numerics):
     D = 4w/(π²E*) is small against the film, so the guess is close; each heavier load starts from the last state
     on its own grid (the same in x/ℓ). Returns (y, ℓ, converged at every load, the status per load). Not differentiated (a
     start)."""
-    ops = unit_elastic_operators(num) if num.linear_solver == "elastic" else None
+    ops = unit_elastic_operators(num) if num.linear_solver.kernel_inverse else None
     M = unit_influence_matrix(num) if ops is None else None
     c0 = dataclasses.replace(case, load=loads[0])
     m0 = Model.build(CaseTables(tab, c0), v, num, M=M, ops=ops)

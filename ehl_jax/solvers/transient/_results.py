@@ -10,6 +10,7 @@ import jax
 import numpy as np
 
 from ... import _config  # noqa: F401
+from ..._typing import AnyArray, Float, Int
 from ...line_contact.grid import Numerics
 from ..status import RESULTS
 
@@ -21,7 +22,7 @@ class TransientState:
 
     t: float
     speed: float
-    state: object  # y = [ln π (N), p_fluid/p_ref (N), u0/h_rms]
+    state: Float[AnyArray, " unknowns"]  # y = [ln π (N), p_fluid/p_ref (N), u0/h_rms]
     ell: float  # length scale of the (fixed) grid, m
     numerics: Numerics
 
@@ -50,27 +51,27 @@ class TransientResult:
     accepted step, ``message`` says where and why and ``failure`` is the error that was not raised).
     """
 
-    t: np.ndarray
-    speed: np.ndarray
-    mu: object
-    mu_contact: object
-    mu_fluid: object
-    solid_load_ratio: object
-    contact_width: object
-    contact_area_ratio: object
-    min_gap: object
-    central_gap: object
-    u0: object
-    volume: object
-    boundary_outflow: object
-    sliding_speed: object
-    mu_drive: object
-    iterations: np.ndarray
-    residual: np.ndarray
-    theta: np.ndarray
-    substeps: np.ndarray
+    t: Float[AnyArray, " times"]
+    speed: Float[AnyArray, " times"]
+    mu: Float[AnyArray, " times"]
+    mu_contact: Float[AnyArray, " times"]
+    mu_fluid: Float[AnyArray, " times"]
+    solid_load_ratio: Float[AnyArray, " times"]
+    contact_width: Float[AnyArray, " times"]
+    contact_area_ratio: Float[AnyArray, " times"]
+    min_gap: Float[AnyArray, " times"]
+    central_gap: Float[AnyArray, " times"]
+    u0: Float[AnyArray, " times"]
+    volume: Float[AnyArray, " times"]
+    boundary_outflow: Float[AnyArray, " times"]
+    sliding_speed: Float[AnyArray, " times"]
+    mu_drive: Float[AnyArray, " times"]
+    iterations: Int[AnyArray, " times"]
+    residual: Float[AnyArray, " times"]
+    theta: Float[AnyArray, " times"]
+    substeps: Int[AnyArray, " times"]
     snapshots: dict
-    states: object = field(repr=False, default=None)  # (n_t, 2N+1), or (n_t, 2N+3) with a spring drive
+    states: Float[AnyArray, "times unknowns"] | None = field(repr=False, default=None)
     error_estimate: dict | None = None
     method: str = "cn"
     ell: float = 0.0
@@ -82,8 +83,8 @@ class TransientResult:
     rejected_chunks: int = 0  # python engine: chunks re-run from a rejected step; graph: rejected step attempts
     timings: dict = field(default_factory=dict)  # wall seconds of the phases: initial, march, assemble, error_check
     steps_run: int = 0  # steps solved in all (including rejected and re-run ones and repairs)
-    n_points: object = None  # points of the run in the arrays (all of them outside jax.jit; see ``transient``)
-    fallback_time: object = float("nan")  # s: where a Crank–Nicolson run went on with BDF2 (NaN: it did not)
+    n_points: Int[AnyArray, ""] | int | None = None  # points of the run in the arrays (all of them outside jax.jit; see ``transient``)
+    fallback_time: Float[AnyArray, ""] | float = float("nan")  # s: where a Crank–Nicolson run went on with BDF2 (NaN: it did not)
     result: object = field(default_factory=lambda: RESULTS.successful)  # RESULTS: why the run stopped
     message: str = ""  # "" for a successful run, else what stopped it
     failure: object = field(repr=False, default=None)  # the error a run with throw=False did not raise

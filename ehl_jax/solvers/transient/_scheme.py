@@ -27,7 +27,7 @@ EXTRA_SCALARS = ("volume", "boundary_outflow", "sliding_speed", "mu_drive")
 # -- the jitted pieces ----------------------------------------------------------------------------------------------
 def _model(case, tab, ell, num) -> Model:
     grid = make_grid(ell, num)
-    if num.linear_solver == "elastic":  # the operators depend on x/ℓ only (constants of the compiled step)
+    if num.linear_solver.kernel_inverse:  # the operators depend on x/ℓ only (constants of the compiled step)
         ops = unit_elastic_operators(num)
         return Model(ct=CaseTables(tab, case), grid=grid, M=ops.M, num=num, ops=ops)
     return Model(ct=CaseTables(tab, case), grid=grid, M=influence_matrix(grid), num=num)
