@@ -382,6 +382,7 @@ def test_upwind2_face_values_stay_positive():
     assert abs(float(lo) - float(hi)) < 1e-5
 
 
+@pytest.mark.slow  # its own compiled march (~1 min); the slow Fig. 10–11 tests below run this preset in depth
 def test_ifas_accelerate_decelerate_converges():
     """Seed Fig. 10, a = 0.5 m/s² (IFAS, R = 2.5 mm, printed spectrum): the percolated contact (ū ~ 1e-60 m at the
     centre) is invaded by the squeezed-in fluid and the run goes through — it used to stop with ConvergenceError at
