@@ -15,8 +15,8 @@ import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
+from ._choice import _Choice, _choose
 from .elasticity import elastic_operators
-from .reynolds import _Choice, _choose
 
 
 class LinearSolver(_Choice):
