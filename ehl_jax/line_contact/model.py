@@ -179,18 +179,20 @@ class Model(eqx.Module):
     def linear_solver(self, v, tr: Transient | None = None):
         """``(factor, solve)`` for Newton's linear systems J(y)·d = b, by the scheme of ``Numerics.linear_solver``.
 
-        :class:`~ehl_jax.line_contact.linear_solvers.ElasticLU` ("elastic", default): eliminate the total pressure through the gap rows. With M = K − 1 k0ᵀ (K the plain
-        log-kernel matrix, invertible, its inverse built once per grid pattern) the gap rows
+        :class:`~ehl_jax.line_contact.linear_solvers.ElasticLU` ("elastic", default): eliminate the total
+        pressure through the gap rows. With M = K − 1 k0ᵀ (K the plain log-kernel matrix, invertible, its inverse
+        built once per grid pattern) the gap rows
         D dl + (k/h) M q − du = b_g, q = ∂p_c/∂ln π · dl + p_ref dP, give q = (h/k) K⁻¹(b_g − D dl + dU) with
         dU = du + (k/h) k0ᵀ q; the Reynolds and load rows then leave an (N+1)² system in (dl, dU),
         (k/h) p_ref ∂R/∂ln π − (k/h) ∂R/∂P diag(∂p_c/∂ln π) − ∂R/∂P K⁻¹ D (the load row's ∂p_c terms cancel):
         one tridiagonal-times-dense product, banded updates and an (N+1)² LU; no inverse of ∂R/∂P is needed.
-        :class:`~ehl_jax.line_contact.linear_solvers.SchurLU` ("schur"): eliminate the fluid pressure through the Reynolds rows, whose ∂R/∂P block is
-        tridiagonal — dP = z − X·dln π with X = (∂R/∂P)⁻¹ ∂R/∂ln π, z = (∂R/∂P)⁻¹ b_R — leaving the (N+1)² system
+        :class:`~ehl_jax.line_contact.linear_solvers.SchurLU` ("schur"): eliminate the fluid pressure through
+        the Reynolds rows, whose ∂R/∂P block is tridiagonal — dP = z − X·dln π with X = (∂R/∂P)⁻¹ ∂R/∂ln π, z = (∂R/∂P)⁻¹ b_R — leaving the (N+1)² system
         diag(dgap/h) + (k/h) (M diag(∂p_c/∂ln π) − p_ref Y ∂R/∂ln π) in (ln π, u0), Y = M (∂R/∂P)⁻¹: a tridiagonal
         solve with N right-hand sides (a Thomas sweep without pivoting: ∂R/∂P must be diagonally dominant), banded
         products and an (N+1)² LU. Same LU size as "elastic", a slower factorisation (benchmarks/stribeck.py).
-        :class:`~ehl_jax.line_contact.linear_solvers.DenseLU` ("dense"): partial-pivoting LU of the whole Jacobian (the reference).
+        :class:`~ehl_jax.line_contact.linear_solvers.DenseLU` ("dense"): partial-pivoting LU of the whole
+        Jacobian (the reference).
         """
         return self.num.linear_solver(self, v, tr)
 

@@ -83,8 +83,10 @@ class TransientResult:
     rejected_chunks: int = 0  # python engine: chunks re-run from a rejected step; graph: rejected step attempts
     timings: dict = field(default_factory=dict)  # wall seconds of the phases: initial, march, assemble, error_check
     steps_run: int = 0  # steps solved in all (including rejected and re-run ones and repairs)
-    n_points: Int[AnyArray, ""] | int | None = None  # points of the run in the arrays (all of them outside jax.jit; see ``transient``)
-    fallback_time: Float[AnyArray, ""] | float = float("nan")  # s: where a Crank–Nicolson run went on with BDF2 (NaN: it did not)
+    # points of the run in the arrays (all of them outside jax.jit; see ``transient``)
+    n_points: Int[AnyArray, ""] | int | None = None
+    # s: where a Crank–Nicolson run went on with BDF2 (NaN: it did not)
+    fallback_time: Float[AnyArray, ""] | float = float("nan")
     result: object = field(default_factory=lambda: RESULTS.successful)  # RESULTS: why the run stopped
     message: str = ""  # "" for a successful run, else what stopped it
     failure: object = field(repr=False, default=None)  # the error a run with throw=False did not raise
