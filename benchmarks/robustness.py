@@ -12,7 +12,7 @@ Prints a table of failures by regime (Λ = film estimate / h_rms − 1 at the fa
 mixed, > 3 full film; v = 0 or the first speed: dry start), the non-finite count and the time per case; writes
 robustness.json.
 
-    python benchmarks/robustness.py [--cases 200] [--transients 40] [--cells 320] [--seed 0]
+    python benchmarks/robustness.py [--cases 200] [--transients 40] [--cells 320] [--seed 0] [--max-steps N]
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ class _Skip(Exception):
     pass
 
 
-def run_case(case, num, transient: int | None, steady: bool = True):
+def run_case(case, num, transient: int | None, steady: bool = True, max_steps: int | None = None):
     row = dict(name=case.name, h_rms=float(case.h_rms), E=float(case.youngs_modulus), load=float(case.load),
                radius=float(case.radius), viscosity=float(case.viscosity))
     t0 = time.perf_counter()
@@ -132,14 +132,15 @@ def run_case(case, num, transient: int | None, steady: bool = True):
         else:
             kin, t_end = ej.AccelDecel(acceleration=2.0, v_max=1.0), 1.0
         try:
-            r = ej.transient(case, kin, t_end, numerics=num, error_check=False, progress=False)
+            r = ej.transient(case, kin, t_end, numerics=num, error_check=False, progress=False, max_steps=max_steps)
             bad = sum(int(not np.all(np.isfinite(np.asarray(getattr(r, k)))))
                       for k in ("mu", "min_gap", "solid_load_ratio"))
             fb = float(r.fallback_time)
             row.update(transient="ok" if bad == 0 else "bad", transient_nonfinite=bad, transient_steps=r.steps,
                        fallback_time=fb if math.isfinite(fb) else None)
         except Exception as e:  # noqa: BLE001
-            row.update(transient="failed", transient_error=f"{type(e).__name__}: {e}"[:400], transient_nonfinite=0)
+            row.update(transient="failed", transient_error=f"{type(e).__name__}: {e}"[:400], transient_nonfinite=0,
+                       transient_reason="max_steps" if "max_steps" in str(e) else type(e).__name__)
         row["transient_s"] = time.perf_counter() - t0
     return row
 
@@ -153,6 +154,8 @@ def main():
     ap.add_argument("--no-named", action="store_true", help="skip the named extreme cases")
     ap.add_argument("--transients-only", action="store_true", help="skip the steady curves (transients only)")
     ap.add_argument("--start", type=int, default=0, help="skip the first START cases (continue a run)")
+    ap.add_argument("--max-steps", type=int, default=None,
+                    help="accepted steps per transient at most (a run that needs more is reported as failed)")
     ap.add_argument("--out", default="robustness.json")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
@@ -167,7 +170,8 @@ def main():
             break
         if i < args.start:
             continue
-        row = run_case(case, num, i if i < args.transients else None, steady=not args.transients_only)
+        row = run_case(case, num, i if i < args.transients else None, steady=not args.transients_only,
+                       max_steps=args.max_steps)
         rows.append(row)
         tr = f" transient {row['transient']} ({row['transient_s']:.1f} s)" if "transient" in row else ""
         if row.get("fallback_time") is not None:
@@ -197,12 +201,21 @@ def main():
     print(f"{'steady Stribeck curves':24s}{n_steady:7d}{len(steady_fail):8d}   by regime: "
           + (", ".join(f"{k} {v}" for k, v in sorted(by_regime.items())) or "-"))
     n_fb = sum(r.get("fallback_time") is not None for r in trans)
+    reasons: dict[str, int] = {}
+    for r in trans_fail:
+        why = r.get("transient_reason", r["transient"])
+        reasons[why] = reasons.get(why, 0) + 1
     print(f"{'transients':24s}{len(trans):7d}{len(trans_fail):8d}   {n_fb} of them finished through the "
-          "L-stable (BDF2) fallback")
+          "L-stable (BDF2) fallback" + (f"; failures: {reasons}" if reasons else ""))
+    t_times = np.asarray([r["transient_s"] for r in trans] or [0.0])
+    if trans:
+        print(f"time per transient: median {np.median(t_times):.1f} s, max {t_times.max():.1f} s; steps median "
+              f"{np.median([r.get('transient_steps', 0) for r in trans]):.0f}")
     print(f"non-finite values: {nonfinite}")
     print(f"time per steady curve: median {np.median(times):.2f} s, max {times.max():.1f} s (first calls "
           f"include compiling); total {wall:.0f} s")
     write_json(args.out, {"machine": m, "cells": args.cells, "seed": args.seed, "speeds": SPEEDS.tolist(),
+                          "max_steps": args.max_steps,
                           "rows": rows, "steady_failed": len(steady_fail), "by_regime": by_regime,
                           "transients": len(trans), "transient_failed": len(trans_fail), "nonfinite": nonfinite,
                           "transient_fallbacks": n_fb,

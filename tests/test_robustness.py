@@ -126,14 +126,18 @@ def test_speeds_above_100_m_per_s_converge_and_say_the_film_is_not_thin():
 def test_rigid_squeeze_after_sliding_follows_the_closed_form():
     """A nearly rigid smooth cylinder slides at 2 m/s, then stops: under constant load the film h0(t) obeys
     d(h0^−½)/dt = w/(6√2 π η R^{3/2}) (ehl_jax.reference.squeeze). The transient's grid must carry the sliding
-    film's pressure zone (√(2Rh) ≈ 0.4 mm, not the Hertz half-width 0.4 µm)."""
+    film's pressure zone (√(2Rh) ≈ 0.4 mm, not the Hertz half-width 0.4 µm). The steady film comes from the
+    default grid and the transient runs on 80 cells (the transient modules' grid): a steady state of any grid
+    starts a run (measured: slope 0.987 of the closed form on 80 cells, 0.999 on 320)."""
     from ehl_jax.reference.squeeze import squeeze_time_constant_cylinder
 
     c = ej.Case(radius=5e-3, load=80.0, viscosity=0.05, youngs_modulus=3e12, poisson_ratio=0.3, h_rms=1e-9)
     s = ej.steady(c, 2.0)
     assert float(s.central_gap) == pytest.approx(15.2e-6, rel=0.01)
-    r = ej.transient(c, ej.Constant(0.0), 1e-3, initial=s, progress=False, error_check=False)
+    r = ej.transient(c, ej.Constant(0.0), 1e-3, initial=s, progress=False, error_check=False,
+                     numerics=ej.Numerics(n_cells=80))
     assert r.ell >= 0.5 * math.sqrt(2 * c.radius * float(s.central_gap))
+    assert float(r.central_gap[0]) == pytest.approx(float(s.central_gap), rel=1e-3)  # the film carried over
     h = np.asarray(r.central_gap)
     assert h[-1] < 0.5 * h[0]  # the film thins substantially
     slope = np.polyfit(r.t[5:], h[5:] ** -0.5, 1)[0]
@@ -166,7 +170,7 @@ def test_smooth_soft_cylinder_transient_from_rest_reaches_the_steady_film():
 
 
 # -- a property-based sample ----------------------------------------------------------------------------------------
-COARSE = ej.Numerics(n_cells=96)
+COARSE = ej.Numerics(n_cells=80)  # the transient, sweep and CLI modules' grid: one compiled march serves them all
 SHAPES = [dict(hurst=0.8, q0=1e4, qr=3e5, q1=3e9), dict(hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7)]
 SPEEDS = np.concatenate([[0.0], np.geomspace(1e-6, 10.0, 15)])
 

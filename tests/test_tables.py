@@ -139,3 +139,35 @@ def test_patir_cheng_model_is_selectable():
     H = 4.0
     assert float(t.phi_p(H * CASE.h_rms)) == pytest.approx(1 - 0.9 * np.exp(-0.56 * H), rel=1e-12)
     assert float(t.phi_s(H * CASE.h_rms)) < 0
+
+
+def test_tables_of_different_spectra_have_one_shape_and_the_padding_changes_nothing():
+    """The P(u) columns are padded (zero-weight cells below the open top cell) to a power of two, so the tables of
+    two spectral shapes are pytrees of equal shapes (one compiled solver serves both); the shear-rate average of
+    φ_f over the padded columns equals the one over the stored columns, values and derivative."""
+    import equinox as eqx
+    import jax
+    import jax.numpy as jnp
+
+    from ehl_jax.tabulate import _table_key, cache, table_for
+
+    eta = lambda u: 1.0 / (1.0 + 0.3 / u)  # noqa: E731  (a shear-thinning η_s/η0 as a function of u/h_rms)
+    lp = jnp.linspace(-12.0, 2.0, 57)
+    shapes = []
+    for hurst in (0.8, 0.6):
+        case = ej.Case.preset("default").replace(hurst=hurst)
+        tab = table_for(case)
+        shapes.append(jax.tree_util.tree_map(jnp.shape, tab))
+        raw = cache.load(_table_key(case))
+        stored = [jnp.asarray(np.asarray(raw[k], float)) for k in ("pu_edges", "pu_weight", "pu_u")]
+        assert stored[0].size < tab.pu_edges.size  # padded
+        tab0 = eqx.tree_at(lambda t: (t.pu_edges, t.pu_weight, t.pu_u), tab, tuple(stored))
+
+        def ratio(t, c):
+            return jax.vmap(lambda x: t.viscosity_ratio(x, c, eta))(lp)
+
+        c = float(tab.log_c[0] + 0.4 * (tab.log_c[-1] - tab.log_c[0]))  # a cut-off inside the table's range
+        np.testing.assert_allclose(ratio(tab, c), ratio(tab0, c), rtol=1e-13)
+        d, d0 = (jax.grad(lambda x, t=t: ratio(t, x).sum())(c) for t in (tab, tab0))
+        assert float(d) == pytest.approx(float(d0), rel=1e-12) and float(d0) != 0.0
+    assert shapes[0] == shapes[1]

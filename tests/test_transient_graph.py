@@ -56,6 +56,40 @@ def test_jit_and_vmap_of_transient_match_the_concrete_runs():
     assert float(b3.mu_fluid[-1]) == pytest.approx(float(a.mu_fluid[-1]), rel=1e-3)
 
 
+def test_progress_bar_outside_jit_follows_the_run_and_leaves_the_answer_unchanged(monkeypatch):
+    """With a bar the march stops every PROGRESS_STEPS accepted steps and the bar is updated between calls; each call
+    resumes the step control where the last stopped, so the run is the one without a bar, bit for bit. The program
+    holds no host callback, so it is written to the persistent compilation cache (and can be exported)."""
+    from ehl_jax.solvers.transient import _graph
+
+    class Bar:
+        def __init__(self, total):
+            self.total, self.n, self.updates, self.closed = total, 0.0, 0, False
+
+        def update(self, dt):
+            self.n += dt
+            self.updates += 1
+
+        def close(self):
+            self.closed = True
+
+    bars = []
+    monkeypatch.setattr(_graph, "_progress_bar", lambda t_end: bars.append(Bar(t_end)) or bars[-1])
+    T = 0.05
+    plain = transient(DEFAULT, KIN, T, numerics=NUM, error_check=False, progress=False)
+    assert not bars and plain.steps > 2 * _graph.PROGRESS_STEPS  # several calls below
+    barred = transient(DEFAULT, KIN, T, numerics=NUM, error_check=False, progress=True)
+    np.testing.assert_array_equal(barred.t, plain.t)
+    np.testing.assert_array_equal(np.asarray(barred.mu), np.asarray(plain.mu))
+    (bar,) = bars
+    assert bar.closed and bar.n == pytest.approx(T, rel=1e-12)
+    assert bar.updates >= plain.steps // _graph.PROGRESS_STEPS
+    # JAX writes no program with a host callback to its persistent cache: the march's program is there
+    from ehl_jax._config import cache_root
+
+    assert list((cache_root() / "xla").glob("jit__march_impl-*"))
+
+
 def test_graph_engine_bad_input_and_limits_are_loud():
     with pytest.raises(ParameterError, match="max_steps"):
         transient(DEFAULT, KIN, 0.05, numerics=NUM, max_steps=20, error_check=False)

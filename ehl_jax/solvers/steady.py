@@ -121,12 +121,17 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
     return out
 
 
+#: the march and the re-solve at the roots run over the speeds padded to a power of two ≥ SPEEDS_MIN: curves of up to
+#: 32 speeds (and single solves, and the repairs' partial marches) share one compiled program per grid
+SPEEDS_MIN = 32
+
+
 def _march_padded(case, tab, speeds, y_start, ell_start, num):
-    """:func:`_march` over the speeds padded (by repeating the last) to a power of two ≥ 8, so curves of different
+    """:func:`_march` over the speeds padded (by repeating the last) to a power of two ≥ :data:`SPEEDS_MIN`, so curves of different
     lengths share compiled code; the padding converges in zero iterations and is cut off. The padding is done
     before the jitted march (not inside it: the jitted program would then be keyed on the unpadded length)."""
     n = speeds.shape[0]
-    m = max(8, 1 << (n - 1).bit_length())
+    m = max(SPEEDS_MIN, 1 << (n - 1).bit_length())
     padded = jnp.concatenate([speeds, jnp.broadcast_to(speeds[-1:], (m - n,))]) if m > n else speeds
     out = _march(case, tab, padded, y_start, ell_start, num=num)
     return jax.tree_util.tree_map(lambda a: a[:n], out)
@@ -170,9 +175,9 @@ def _at_roots(case, tab, speeds, ys, ells, num: Numerics):
 
 
 def _at_roots_padded(case, tab, speeds, ys, ells, num):
-    """:func:`_at_roots` padded (repeating the last speed and state) to a power of two ≥ 8, like the march."""
+    """:func:`_at_roots` padded (repeating the last speed and state) like the march."""
     n = speeds.shape[0]
-    m = max(8, 1 << (n - 1).bit_length())
+    m = max(SPEEDS_MIN, 1 << (n - 1).bit_length())
     pad = lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], m - n, axis=0)]) if m > n else a  # noqa: E731
     out = _at_roots(case, tab, pad(speeds), pad(jnp.asarray(ys)), pad(jnp.asarray(ells)), num=num)
     return jax.tree_util.tree_map(lambda a: a[:n], out)

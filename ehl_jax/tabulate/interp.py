@@ -133,9 +133,7 @@ class Tables(eqx.Module):
             ends_lo={k: _f64(v[0]) for k, v in cols.items()},
             **({} if "pu_weight" not in t else dict(
                 pu_log_pi=jnp.asarray(np.asarray(t["log_pi_ff"], float)),
-                pu_edges=jnp.asarray(np.asarray(t["pu_edges"], float)),
-                pu_weight=jnp.asarray(np.asarray(t["pu_weight"], float)),
-                pu_u=jnp.asarray(np.asarray(t["pu_u"], float)))),
+                **_padded_pu(t["pu_edges"], t["pu_weight"], t["pu_u"]))),
             kind=kind,
         )
 
@@ -227,6 +225,26 @@ class Tables(eqx.Module):
         r = s0 / jnp.maximum(s, s0)
         big = eta_ratio(s) * (1.0 + (c0 - 1.0) * r**2)
         return jnp.where(lp < x[0], big, inner)
+
+
+#: the P(u) columns are padded to a power of two ≥ PU_MIN cells: their length depends on the spectrum, and the
+#: compiled solvers take their shapes from the tables, so one program serves every spectral shape of a bucket
+PU_MIN = 512
+
+
+def _padded_pu(edges, weight, u) -> dict:
+    """The P(u) columns with zero-weight cells inserted just below the open top cell (edges rising geometrically
+    above the last finite edge): every sum over cells, and so :meth:`Tables.viscosity_ratio`, is unchanged."""
+    e, w, uu = (np.asarray(a, float) for a in (edges, weight, u))
+    n = e.size  # N + 1 edges; N finite cells and the open top cell
+    m = max(PU_MIN, 1 << (n - 1).bit_length())
+    k = m - n
+    if k:
+        top = e[-1]
+        e = np.concatenate([e, top * 1.01 ** np.arange(1, k + 1)])
+        w = np.concatenate([w[:, :-1], np.zeros((w.shape[0], k)), w[:, -1:]], axis=1)
+        uu = np.concatenate([uu[:, :-1], np.full((uu.shape[0], k), top), uu[:, -1:]], axis=1)
+    return dict(pu_edges=jnp.asarray(e), pu_weight=jnp.asarray(w), pu_u=jnp.asarray(uu))
 
 
 def _pchip_slopes_jax(x, f):

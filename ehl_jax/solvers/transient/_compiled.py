@@ -91,7 +91,7 @@ def _scheme_coefficients(bdf2, theta, dt, prev, euler):
     return jnp.where(bdf, dt / a, dt), c1, c2, th, bdf
 
 
-def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *, num, max_steps):
+def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *, num, max_steps, progress=False):
     """The compiled march. ``carry0`` = (y, ū, ū_prev, outflow, y_prev) at t = 0; ``sc0`` its scalars; ``nodes``
     (n,) node times padded with +inf past t_end = ``ctrl["t_end"]``, ``codes`` (n,) 1 breakpoint, 2 jump, 0 other,
     plus 4 where the step ending at the node must be implicit Euler;
@@ -99,7 +99,10 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
     after a breakpoint or a failed step), t0 (start time), v0 (speed at t0), t_end, dt0, dt_max, dt_min, v_ref,
     s (dt_scale), growth (largest step ratio), adapt (1.0: adaptivity on), gap_floor, mu_ref (floor of the μ scale),
     limit (accepted steps of this call at most), dt_prev (the step before t0, 0 if none), startup (implicit-Euler steps due), restart (1.0: the first step
-    restarts the scheme), progress (1.0: report the time to :data:`PROGRESS`). ``resume`` (:data:`RESUME_KEYS`, float64 scalars; :func:`start` or :func:`resume_of`) is
+    restarts the scheme). ``progress`` (static): report the time of every accepted step to :data:`PROGRESS` through a
+    host callback (for a bar inside ``jax.jit``; a program with a host callback is neither exported nor written to the
+    persistent compilation cache, so runs outside ``jax.jit`` leave it out and update their bar between calls).
+    ``resume`` (:data:`RESUME_KEYS`, float64 scalars; :func:`start` or :func:`resume_of`) is
     the step control's state at t0: a run longer than ``max_steps`` accepted steps is a sequence of calls, each
     starting where the last one stopped with status FULL (one compile serves every length of run). With s = dt_max = growth = inf and adapt = 0 every step is a step between given nodes."""
     model = _model(case, tab, ell, num)
@@ -131,6 +134,7 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         XS={key: jnp.zeros(M, f64) for key in XS_KEYS},
     )
     startup_n = ctrl["startup_n"].astype(jnp.int32)
+    first_call = R["t"] <= ctrl["t0"]
 
     def body(S):
         t = S["t"]
@@ -165,7 +169,8 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         lg = jnp.log(jnp.maximum(sc["min_gap"], ctrl["gap_floor"]))
         ref = jnp.maximum(S["mu_ref"], jnp.abs(mu))
         r = jnp.maximum(jnp.abs(mu - S["mu_prev"]) / (C_MU * s * ref), jnp.abs(lg - S["lg_prev"]) / (C_GAP * s))
-        exempt = S["at_jump"] | (v0 * v1 <= 0) | (S["k"] == 0) | (dt <= 2.0 * ctrl["dt_min"])
+        # the run's first step is exempt, not the first of a resumed call (resuming must not change the steps)
+        exempt = S["at_jump"] | (v0 * v1 <= 0) | ((S["k"] == 0) & first_call) | (dt <= 2.0 * ctrl["dt_min"])
         r = jnp.where(exempt | (ctrl["adapt"] < 0.5), 0.0, r)
         r = jnp.where(jnp.isfinite(r), r, 0.0)
         accept = ok & (r <= 1.0)
@@ -233,9 +238,8 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         full = (accept & (k1 >= jnp.minimum(M, ctrl["limit"])) & ~done) | (S["n_att"] + 1 >= 8 * M)
         new["status"] = jnp.where(too_small, FAILED, jnp.where(accept & done, DONE,
                                                                 jnp.where(full, FULL, RUNNING))).astype(jnp.int32)
-        # progress bar (ctrl["progress"] = 1): a host callback, switched at run time so that one program serves both
-        jax.lax.cond(ctrl["progress"] > 0.5, lambda t: jax.debug.callback(_report_progress, t, ordered=False),
-                     lambda t: None, new["t"])
+        if progress:
+            jax.debug.callback(_report_progress, new["t"], ordered=False)
         return new
 
     S = jax.lax.while_loop(lambda S: S["status"] == RUNNING, body, S)
@@ -253,17 +257,19 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
     return S
 
 
-@partial(jax.custom_vjp, nondiff_argnums=(10, 11))
-def _march_diff(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps):
-    return _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps)
+@partial(jax.custom_vjp, nondiff_argnums=(10, 11, 12))
+def _march_diff(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps, progress=False):
+    return _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps,
+                  progress=progress)
 
 
-def _march_fwd(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps):
-    S = _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps)
+def _march_fwd(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps, progress=False):
+    S = _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps,
+               progress=progress)
     return S, (case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, S)
 
 
-def _march_bwd(num, max_steps, resid, cot):
+def _march_bwd(num, max_steps, progress, resid, cot):
     case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, S = resid
     M, k = max_steps, S["k"]
     sym = jax.custom_derivatives.SymbolicZero
@@ -307,7 +313,7 @@ def _march_bwd(num, max_steps, resid, cot):
 
 _march_diff.defvjp(_march_fwd, _march_bwd)
 
-_march = jax.jit(_march_impl, static_argnames=("num", "max_steps"))
+_march = jax.jit(_march_impl, static_argnames=("num", "max_steps", "progress"))
 
 
 RESUME_KEYS = ("t", "j", "dt_try", "dt_prev", "t_bp", "startup", "restart", "at_jump", "streak", "fail_ref",

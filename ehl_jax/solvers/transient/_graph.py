@@ -189,7 +189,11 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
         progress = concrete and sys.stderr.isatty()
     bar = _progress_bar(t_end) if progress else None
     PROGRESS["bar"] = bar
-    ctrl["progress"] = jnp.asarray(1.0 if (progress and not traced) else 0.0, jnp.float64)
+    # inside jax.jit the bar follows a host callback in the program; outside, the march stops every PROGRESS_STEPS
+    # accepted steps and the bar is updated between calls (the program stays free of callbacks: cached, exported)
+    in_graph_bar = bool(progress and traced)
+    per_call = PROGRESS_STEPS if (bar is not None and not traced) else size
+    ctrl["limit"] = jnp.asarray(float(min(limit, size, per_call)), jnp.float64)
     carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p)
     kin_g = canonical(kin)  # one compiled program for every kinematics of the canonical form
     nodes_j, codes_j = jnp.asarray(nodes_p), jnp.asarray(codes_p)
@@ -197,12 +201,15 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     t_init = _time.perf_counter()
     try:
         while True:
-            S = _march_diff(case, tab, ell, carry, sc_k, kin_g, nodes_j, codes_j, ctrl, resume, num, int(size))
+            S = _march_diff(case, tab, ell, carry, sc_k, kin_g, nodes_j, codes_j, ctrl, resume, num, int(size),
+                            in_graph_bar)
             if traced:
                 break
             status, k = int(_np(S["status"])), int(_np(S["k"]))
             parts.append((S, k))
             total += k
+            if bar is not None:
+                bar.update(max(0.0, min(float(_np(S["t"])), t_end) - bar.n))
             if status == FAILED:
                 f = _np(S["fail"])
                 t_sw = float(_np(S["t_switch"]))
@@ -235,7 +242,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
             carry = (S["y"], S["g"], S["gp"], S["o"], S["yp"])
             sc_k = {key: S["SC"][key][k] for key in SC_KEYS}
             resume = resume_of(S)
-            ctrl = dict(ctrl, limit=jnp.asarray(float(min(limit - total, size)), jnp.float64))
+            ctrl = dict(ctrl, limit=jnp.asarray(float(min(limit - total, size, per_call)), jnp.float64))
     finally:
         PROGRESS["bar"] = None
         if bar is not None:
@@ -282,6 +289,8 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
 
 #: accepted steps per call of the compiled march outside jax.jit
 SEGMENT = 1024
+#: accepted steps per call outside jax.jit while a progress bar is shown (the bar is updated between calls)
+PROGRESS_STEPS = 64
 
 
 def _result(parts, case, tab, ell, num, kin, method, snaps, store_states, traced):
@@ -354,7 +363,7 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
     codes = np.concatenate([[0], 4 * euler.astype(int)])
     nodes_w, codes_w = pad_nodes(fine_t, codes, size=len(nodes_p))
     sc_a = {k: jnp.asarray(np.asarray(getattr(result, k))[a]) for k in SC_KEYS}
-    w = dict(ctrl, progress=0.0, bdf2=1.0 if on_bdf2 else 0.0, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf,
+    w = dict(ctrl, bdf2=1.0 if on_bdf2 else 0.0, t0=t[a], v0=v[a], t_end=t[b], dt_max=np.inf,
              s=np.inf, growth=np.inf, adapt=0.0,
              dt_prev=float(t[a] - t[a - 1]) if a > 0 else 0.0, startup=0.0, restart=1.0 if a == 0 else 0.0,
              limit=float(size))

@@ -130,10 +130,13 @@ def _film_state(case, tab, ell, h0, num):
     return jnp.concatenate([lp, jnp.zeros(num.n_cells), (h0 / case.h_rms)[None]])
 
 
-@partial(jax.jit, static_argnames=("num",))
-def _remap(case, tab, ell, y_old, ell_old, num):
+@partial(jax.jit, static_argnames=("num", "num_old"))
+def _remap(case, tab, ell, y_old, ell_old, num, num_old=None):
+    """A state on the grid of scale ``ell_old`` (m) and numerics ``num_old`` (default ``num``: the same cells)
+    mapped to this run's grid."""
+    num_old = num if num_old is None else num_old
     model = _model(case, tab, ell, num)
-    old = Model(ct=model.ct, grid=make_grid(ell_old, num), M=jnp.zeros((0, 0)), num=num)
+    old = Model(ct=model.ct, grid=make_grid(ell_old, num_old), M=jnp.zeros((0, 0)), num=num_old)
     return model.remap(y_old, old)
 
 

@@ -135,8 +135,9 @@ def _initial_state(case, tab, ell, num, initial, kin):
 
         s = stribeck(case, np.zeros(1), numerics=num, tables=tab)[0]  # (steady(case, 0.0) divides by |v|)
         return _remap(case, tab, ell, jnp.asarray(s.state), _f64(s.ell), num), 0.0
-    if isinstance(initial, SteadyState):
-        return _remap(case, tab, ell, jnp.asarray(initial.state), _f64(initial.ell), num), float(initial.speed)
+    if isinstance(initial, SteadyState):  # a steady state of any grid (its own numerics)
+        return (_remap(case, tab, ell, jnp.asarray(initial.state), _f64(initial.ell), num, initial.numerics),
+                float(initial.speed))
     if isinstance(initial, TransientResult):
         initial = initial.final
     if isinstance(initial, TransientState):
