@@ -33,3 +33,28 @@ def test_every_module_is_on_an_api_page():
                and m.name not in alias and not any(m.name.startswith(w + ".") for w in whole)
                and not any(s == m.name or s.startswith(m.name + ".") for s in shown)]
     assert not missing, missing
+
+
+def test_cpu_flags_are_added_only_where_the_user_set_none_and_on_the_measured_jaxlib(monkeypatch):
+    import os
+
+    import jaxlib
+
+    from ehl_jax import _config
+
+    monkeypatch.setattr(jaxlib, "__version__", "0.10.2")
+    monkeypatch.delenv("EHL_JAX_XLA_FLAGS", raising=False)
+    monkeypatch.setenv("XLA_FLAGS", "--xla_backend_optimization_level=0")
+    _config._cpu_flags()
+    assert os.environ["XLA_FLAGS"] == "--xla_backend_optimization_level=0 --xla_cpu_use_fusion_emitters=false"
+    monkeypatch.setenv("XLA_FLAGS", "--xla_cpu_use_fusion_emitters=true")  # the user's choice stays
+    _config._cpu_flags()
+    assert os.environ["XLA_FLAGS"] == "--xla_cpu_use_fusion_emitters=true"
+    monkeypatch.delenv("XLA_FLAGS")
+    monkeypatch.setenv("EHL_JAX_XLA_FLAGS", "0")  # opted out
+    _config._cpu_flags()
+    assert "XLA_FLAGS" not in os.environ
+    monkeypatch.delenv("EHL_JAX_XLA_FLAGS")
+    monkeypatch.setattr(jaxlib, "__version__", "0.11.0")  # not measured there: XLA refuses unknown flags
+    _config._cpu_flags()
+    assert "XLA_FLAGS" not in os.environ
