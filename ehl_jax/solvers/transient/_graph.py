@@ -194,6 +194,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     in_graph_bar = bool(progress and traced)
     per_call = PROGRESS_STEPS if (bar is not None and not traced) else size
     ctrl["limit"] = jnp.asarray(float(min(limit, size, per_call)), jnp.float64)
+    ctrl["k_run"] = jnp.zeros((), jnp.float64)
     carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p)
     kin_g = canonical(kin)  # one compiled program for every kinematics of the canonical form
     nodes_j, codes_j = jnp.asarray(nodes_p), jnp.asarray(codes_p)
@@ -242,7 +243,8 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
             carry = (S["y"], S["g"], S["gp"], S["o"], S["yp"])
             sc_k = {key: S["SC"][key][k] for key in SC_KEYS}
             resume = resume_of(S)
-            ctrl = dict(ctrl, limit=jnp.asarray(float(min(limit - total, size, per_call)), jnp.float64))
+            ctrl = dict(ctrl, limit=jnp.asarray(float(min(limit - total, size, per_call)), jnp.float64),
+                        k_run=jnp.asarray(float(total), jnp.float64))
     finally:
         PROGRESS["bar"] = None
         if bar is not None:
