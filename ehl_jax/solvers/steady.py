@@ -127,7 +127,7 @@ SPEEDS_MIN = 32
 
 
 def _march_padded(case, tab, speeds, y_start, ell_start, num):
-    """:func:`_march` over the speeds padded (by repeating the last) to a power of two ≥ :data:`SPEEDS_MIN`, so curves of different
+    """:func:`_march` over the speeds padded (repeating the last) to a power of two ≥ :data:`SPEEDS_MIN`, so curves of different
     lengths share compiled code; the padding converges in zero iterations and is cut off. The padding is done
     before the jitted march (not inside it: the jitted program would then be keyed on the unpadded length)."""
     n = speeds.shape[0]

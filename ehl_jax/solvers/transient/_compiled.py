@@ -63,9 +63,8 @@ C_TARGET = 0.4
 XS_KEYS = ("dt_eff", "c1", "c2", "theta", "v", "w_ex")
 
 
-#: every EXEMPT_EVERY accepted steps (from the run's first) one step is accepted without the adaptivity check: a
-#: step control validated with the march in calls of that many steps (Fig. 7-12, the L-stable fallback of a 1 nm
-#: glass film invasion, which passes with it and stalls without)
+#: every EXEMPT_EVERY accepted steps (from the run's first) one step is accepted without the adaptivity check: the
+#: step control as validated (Fig. 7-12 and the transient tests ran with the march in calls of that many steps)
 EXEMPT_EVERY = 1024
 
 #: the progress bar a running compiled march reports to (set by the caller around the run)
