@@ -19,8 +19,8 @@ def _cache_dir() -> str:
 
 os.environ.setdefault("EHL_JAX_CACHE", _cache_dir())
 # The suite is compile-bound: about 85 % of its time is XLA building programs that a test runs a few times. LLVM at
-# -O0 cuts that compile by about a third, and XLA:CPU's classic elemental emitters instead of its fusion emitters
-# by a further ~15 %, for slower machine code (on the 2-core CPU the suite as a whole is faster); the arithmetic is
+# -O0 cuts that compile by about a third, and XLA:CPU's classic elemental emitters instead of its fusion emitters cut
+# the whole suite by a further 30 % (633 s → 446 s on the 2-core CPU), for slower machine code; the arithmetic is
 # the same IEEE arithmetic (XLA enables no fast-math at any level). EHL_JAX_TEST_OPT=default keeps XLA's defaults.
 if os.environ.get("EHL_JAX_TEST_OPT", "0") != "default":
     os.environ["XLA_FLAGS"] = (os.environ.get("XLA_FLAGS", "") + " --xla_backend_optimization_level=0"
