@@ -98,3 +98,23 @@ def test_structured_tangent_solve_matches_dense_and_its_transpose(v):
         (xbar,) = jax.jit(lambda x, s=s: jax.vjp(lambda z: root(z, s)[0], x)[1](ybar))(x0)
         lhs, rhs = float(ybar @ jv[s]), float(xbar @ xdot)
         assert lhs == pytest.approx(rhs, rel=1e-10), s
+
+
+def test_a_stalled_iterate_is_accepted_only_within_the_stall_factor_of_the_tolerance():
+    """F(y) = y − θ plus a round-off-like floor that Newton cannot see (no derivative) and cannot remove: with a
+    floor of a few tol the iteration stalls there and the iterate is accepted (the residual is round-off); with a
+    floor of 100 tol it is reported as not converged, with its residual."""
+    from ehl_jax.solvers.newton import STALL_FACTOR
+
+    def make(amp):
+        def F(y, th):
+            noise = amp * (jnp.sin(1e13 * y + jnp.arange(y.shape[0])) - jnp.sin(2e13 * y))
+            return y - th + jax.lax.stop_gradient(noise)
+
+        return F
+
+    tol, th = 1e-12, jnp.array([1.0, 2.0, 3.0])
+    _, st = newton_solve(make(3e-12), jnp.zeros(3), th, tol=tol, max_iter=50, max_dlog=2.0, n_log=0)
+    assert bool(st.converged) and float(st.residual) <= STALL_FACTOR * tol
+    _, st = newton_solve(make(1e-10), jnp.zeros(3), th, tol=tol, max_iter=50, max_dlog=2.0, n_log=0)
+    assert not bool(st.converged) and float(st.residual) > STALL_FACTOR * tol

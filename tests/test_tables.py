@@ -73,6 +73,26 @@ def test_limits_of_the_interpolants(ct):
     assert np.all(np.asarray(ct.phi_p(g_hi))[A > 0.52] < 1e-6)  # the cubic's overshoot at the kink is ~1e-8
 
 
+def test_friction_factors_of_a_closed_contact_stay_below_the_cutoff_bound():
+    """φ_f = ū∫_{u_c}^∞ P(u)/u du ≤ ū/u_c by its definition (spec §8.1), at every gap: also far below the
+    table's high-pressure end, where a closed contact's mean gap falls to 1e-100 m and less. The Couette stress
+    η v φ_f/ū is then bounded by η v/u_c."""
+    case = CASE.replace(h_rms=9e-9, youngs_modulus=57e6, hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7)  # a stiff law
+    t = ej.tables(case)
+    s_hi = float(t.tab.s_hi)
+    s = np.concatenate([np.geomspace(1e-2, s_hi, 30), s_hi * np.geomspace(1.0, 1e-150, 30)])
+    g = s * case.h_rms
+    for k in ("phi_f", "phi_fs"):
+        f = np.asarray(getattr(t, k)(g))
+        assert np.all(np.isfinite(f)) and np.all(f >= 0.0), k
+    bound = g / case.cutoff_gap
+    assert np.all(np.asarray(t.phi_f(g)) <= bound * (1 + 1e-9))
+    # beyond the end ⟨1/u⟩ = φ_f/ū keeps its end value
+    deep = s < s_hi * 1e-3
+    ratio = np.asarray(t.phi_f(g))[deep] / g[deep]
+    np.testing.assert_allclose(ratio, ratio[0], rtol=1e-9)
+
+
 def test_grad_through_interpolants_matches_finite_differences(ct):
     def f(gap, h, E):
         c = CASE.replace(h_rms=h, youngs_modulus=E)

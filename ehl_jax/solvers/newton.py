@@ -7,9 +7,14 @@
   simplified correction with the same factors); failing that, a trial that lowers ‖F‖ (Armijo on ‖F‖) or that
   is converged is accepted. A trial step that yields a non-finite residual counts as a failed trial, never as a
   result. After a full, contracting step, chord steps reuse the factors while they contract by ½.
-* Convergence: max-norm of the scaled residual ≤ tol. The returned status says whether it converged, in how many
-  iterations, and the final residual, so the caller can retry or report; the root itself is never NaN-poisoned
-  silently (a failed solve returns its last finite iterate with ``converged = False``).
+* Convergence: max-norm of the scaled residual ≤ tol, or ≤ STALL_FACTOR·tol at an iterate where the damped step
+  stalls (no trial passes any test: the iterate cannot be improved in float64). Such floors occur at a film front
+  invading a closed soft contact: the front cell's Reynolds row moves by 1e5 per unit of the ln π two cells
+  upstream (the second-order upwind face's limiter), which Newton knows to ~1e-14, so the row's floor is ~1e-9
+  (measured: 1.3e-9 against tol = 1e-9, a 6.6 nm seed-spectrum cylinder at t = 0.017 s). The returned status
+  says whether it converged, in how many iterations, and the final residual, so the caller can retry or report;
+  the root itself is never NaN-poisoned silently (a failed solve returns its last finite iterate with
+  ``converged = False``).
 * Gradients: the implicit function theorem, dy*/dθ = −J⁻¹ ∂F/∂θ — never by unrolling. The iteration runs on
   stop-gradient copies of the parameters; a custom JVP at the root (:func:`_at_root`) solves the tangent system
   with the same structured factorisation the Newton steps use (``linsolve``), and JAX transposes that linear
@@ -26,6 +31,9 @@ import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
+
+#: a stalled iterate is accepted if its residual is within this factor of the tolerance (see the module docstring)
+STALL_FACTOR = 10.0
 
 
 class NewtonStatus(NamedTuple):
@@ -204,7 +212,9 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
         r0 = Fc(y_init)
         y, r, it, stalled = jax.lax.while_loop(cond, body, (y_init, r0, jnp.asarray(0), jnp.asarray(False)))
         rn = jnp.where(jnp.all(jnp.isfinite(r)), rnorm(y, r), jnp.inf)
-        return y, NewtonStatus(rn <= tol, it.astype(jnp.int32), rn)
+        # a stalled iterate (no damped trial passes any test) cannot be improved in float64: within STALL_FACTOR of
+        # the tolerance its residual is the round-off floor of an ill-conditioned row, and it is accepted
+        return y, NewtonStatus((rn <= tol) | (stalled & (rn <= STALL_FACTOR * tol)), it.astype(jnp.int32), rn)
 
     y0 = jax.lax.stop_gradient(y0)
     if retry_from is None:
