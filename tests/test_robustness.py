@@ -236,6 +236,24 @@ def test_friction_of_a_closed_stiff_contact_is_the_contact_friction_at_creeping_
     _check_balance(case, r, COARSE)
 
 
+def test_stiff_closed_contact_transient_from_rest_runs_with_bounded_friction():
+    """The same closed stiff contact started from rest (sinus 0.5 m/s, 1 Hz, a quarter period): the film invades
+    the closed contact and the run finishes in well under max_steps (the unbounded fluid friction of a closed cell
+    made the μ-change control take steps of 1e-9 s); μ stays finite and below τ1 A/w + the Couette bound at
+    every step, and at the speed maximum the contact has lifted off (a full film carries the load)."""
+    case = ej.Case(radius=14.2e-3, load=39.3, youngs_modulus=57.3e6, poisson_ratio=0.5, viscosity=1.5e-3,
+                   tau_contact=0.47e6, h_rms=9.15e-9, hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7, name="ifas-9nm")
+    r = ej.transient(case, ej.Sinus(amplitude=0.5, frequency=1.0), 0.25, numerics=COARSE, progress=False,
+                     error_check=False, max_steps=5000)
+    mu = np.asarray(r.mu)
+    assert np.all(np.isfinite(mu))
+    a = math.sqrt(4 * case.load * case.radius / (math.pi * float(case.e_star)))
+    L = 2 * COARSE.domain * float(r.ell)  # the domain (an upper bound of the wetted length)
+    bound = case.tau_contact * 2 * a * 10 / case.load + case.viscosity * 0.5 * L / (case.cutoff_gap * case.load)
+    assert np.max(np.abs(mu)) < bound
+    assert float(r.solid_load_ratio[-1]) < 1e-3
+
+
 @pytest.mark.slow
 def test_gradient_of_a_smooth_contact_matches_central_differences():
     """1 nm glass: the plain march up from the dry state fails, so the gradient goes through the repaired curve
