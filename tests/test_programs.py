@@ -64,3 +64,20 @@ def test_exported_stribeck_march_gives_the_jitted_numbers(monkeypatch, tmp_path)
     assert len(_programs.EXPORTED) > n0  # the march ran from its export
     np.testing.assert_allclose(np.asarray(exp.mu), np.asarray(plain.mu), rtol=1e-10)
     np.testing.assert_allclose(np.asarray(exp.min_gap), np.asarray(plain.min_gap), rtol=1e-10)
+
+
+@pytest.mark.slow  # two compiles of the transient march (exported and jitted)
+def test_exported_transient_march_gives_the_jitted_numbers(monkeypatch, tmp_path):
+    import ehl_jax as ej
+
+    case, num = ej.Case.preset("default"), ej.Numerics(n_cells=80)
+    kin = ej.Sinus(amplitude=0.5, frequency=1.0)
+    plain = ej.transient(case, kin, 0.05, numerics=num, progress=False, error_check=False)
+    monkeypatch.setenv("EHL_JAX_EXPORT", "1")
+    monkeypatch.setenv("EHL_JAX_CACHE", str(tmp_path))
+    n0 = len(_programs.EXPORTED)
+    exp = ej.transient(case, kin, 0.05, numerics=num, progress=False, error_check=False)
+    assert len(_programs.EXPORTED) > n0  # the march ran from its export
+    assert exp.steps == plain.steps
+    np.testing.assert_allclose(np.asarray(exp.mu), np.asarray(plain.mu), rtol=1e-10)
+    np.testing.assert_allclose(np.asarray(exp.min_gap), np.asarray(plain.min_gap), rtol=1e-10)

@@ -37,7 +37,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ... import _config  # noqa: F401
+from ... import (
+    _config,  # noqa: F401
+    _programs,
+)
+from ..._programs import exported
 from ...friction import SCALARS
 from ...line_contact.model import Transient
 from ._adjoint import _chunk_adjoint
@@ -320,6 +324,19 @@ def _march_bwd(num, max_steps, progress, resid, cot):
 _march_diff.defvjp(_march_fwd, _march_bwd)
 
 _march = jax.jit(_march_impl, static_argnames=("num", "max_steps", "progress"))
+#: the march for concrete calls (no tracers, no transformation): a cached ``jax.export`` of it, so a fresh process
+#: neither traces nor lowers it (:mod:`ehl_jax._programs`); the persistent compilation cache covers the compile
+_march_exported = exported(static_argnames=("num", "max_steps", "progress"))(_march_impl)
+
+
+def march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps, progress=False):
+    """The march as the caller needs it: the exported program for a concrete call without a progress callback,
+    else the differentiable one (``custom_vjp``: under ``jax.grad``, ``jax.jit``, ``jax.vmap``)."""
+    args = (case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume)
+    concrete = not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args))
+    if concrete and not progress and _programs.enabled():
+        return _march_exported(*args, num=num, max_steps=max_steps, progress=False)
+    return _march_diff(*args, num, max_steps, progress)
 
 
 RESUME_KEYS = ("t", "j", "dt_try", "dt_prev", "t_bp", "startup", "restart", "at_jump", "streak", "fail_ref",

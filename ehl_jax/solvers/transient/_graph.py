@@ -26,9 +26,8 @@ from ._compiled import (
     FAILED,
     PROGRESS,
     SC_KEYS,
-    _march,
-    _march_diff,
     _startup,
+    march,
     pad_nodes,
     pow2_at_least,
     resume_of,
@@ -202,8 +201,8 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     t_init = _time.perf_counter()
     try:
         while True:
-            S = _march_diff(case, tab, ell, carry, sc_k, kin_g, nodes_j, codes_j, ctrl, resume, num, int(size),
-                            in_graph_bar)
+            S = march(case, tab, ell, carry, sc_k, kin_g, nodes_j, codes_j, ctrl, resume, num, int(size),
+                      in_graph_bar)
             if traced:
                 break
             status, k = int(_np(S["status"])), int(_np(S["k"]))
@@ -370,8 +369,8 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
              dt_prev=float(t[a] - t[a - 1]) if a > 0 else 0.0, startup=0.0, restart=1.0 if a == 0 else 0.0,
              limit=float(size))
     w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}
-    S2 = _march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jnp.asarray(nodes_w),
-                jnp.asarray(codes_w), w, start(w, sc_a, codes_w), num=num, max_steps=size)
+    S2 = march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jnp.asarray(nodes_w),
+               jnp.asarray(codes_w), w, start(w, sc_a, codes_w), num, size)
     S2 = jax.device_get(S2)
     if int(S2["status"]) != DONE:
         return None
