@@ -147,9 +147,10 @@ def test_rigid_squeeze_after_sliding_follows_the_closed_form():
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=False, raises=ej.ConvergenceError, reason=(
-    "issue 13, open: the 1 nm film invasion on 320 cells passes or stalls with the compiled program (measured: "
-    "finished through BDF2 from t = 0 with XLA's fusion emitters and the march with a progress callback; stalled at "
-    "t = 0.014-0.017 s with the callback-free march and XLA:CPU's classic emitters, at -O0 and at the default level)"))
+    "issue 13, open: the nm-smooth film invasion on 320 cells passes or stalls on details far below the physics "
+    "(measured: finished through BDF2 from t = 0 with XLA's fusion emitters and the march with a progress callback; "
+    "stalled at t = 0.013-0.017 s with XLA:CPU's classic emitters; the 3 nm glass finishes or stalls with the "
+    "stall acceptance of Newton at 2 or 10 tol)"))
 def test_smooth_soft_cylinder_transient_from_rest_reaches_the_steady_film():
     """1 nm glass under the default cylinder, sinus 0.5 m/s at 1 Hz from the dry start, default grid: the film
     front invades the closed contact within the first ~30 ms (Crank–Nicolson alone stalls there on 320 cells; the
