@@ -192,8 +192,8 @@ class Tables(eqx.Module):
                 "phi_fp": 1.0 - (1.0 - end) * r**2,  # 1 − 1.5(h/ū)²
             }[name]
         if name in ("phi_f", "phi_fs"):
-            # beyond the high-pressure end ⟨1/u⟩ keeps its end value: φ_f = ū⟨1/u⟩ ∝ ū (a held φ_f would make the
-            # Couette stress η v φ_f/ū grow without bound as a closed contact's mean gap falls to 1e-100 m)
+            # beyond the high-pressure end ⟨1/u⟩ keeps its end value: φ_f = ū⟨1/u⟩ ∝ ū (spec §8.1; a held φ_f would
+            # make the Couette stress η v φ_f/ū grow without bound as a closed contact's mean gap falls to 1e-100 m)
             inner = jnp.where(lp > self.log_pi[-1], inner * (s / self.s_hi), inner)
         return jnp.where(lp < lo, big, inner)
 
