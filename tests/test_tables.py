@@ -143,15 +143,29 @@ def test_property_other_shapes(H, ratio):
 def test_cache_roundtrip_is_fast():
     c = CASE.replace(hurst=0.7)
     t0 = time.perf_counter()
-    table_for(c, rebuild=True)
+    built = table_for(c, rebuild=True)
     build = time.perf_counter() - t0
     ej.tabulate._MEMO.clear()
     t0 = time.perf_counter()
     tab = table_for(c)
     load = time.perf_counter() - t0
-    assert cache.load(ej.tabulate._table_key(c)) is not None
+    key = ej.tabulate._table_key(c)
+    assert cache.load(key) is not None
     assert load < build  # timings themselves live in benchmarks/tables.py
     assert np.isfinite(float(ej.CaseTables(tab, c).p_cont(1e-6)))
+    # the interpolants come back from their own cache file, leaf for leaf, with the same structure
+    assert cache.load_tables(key) is not None
+    assert jax.tree_util.tree_structure(tab) == jax.tree_util.tree_structure(built)
+    for a, b in zip(jax.tree_util.tree_leaves(tab), jax.tree_util.tree_leaves(built)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    # a damaged file is not trusted: the interpolants are rebuilt from the table
+    (cache.cache_dir() / f"interp-{key}.pkl").write_bytes(b"not a pickle")
+    assert cache.load_tables(key) is None
+    ej.tabulate._MEMO.clear()
+    again = table_for(c)
+    for a, b in zip(jax.tree_util.tree_leaves(again), jax.tree_util.tree_leaves(built)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    assert cache.load_tables(key) is not None
 
 
 def test_patir_cheng_model_is_selectable():

@@ -35,19 +35,25 @@ def table_for(case, rebuild: bool = False, use_cache: bool = True) -> Tables:
     Depends only on the *shape* of C(q) (H, q0, qr, q1 or the tabulated shape) and γ, never on h_rms, E*, the
     load or the fluid.
     """
-    from .compute import compute_table
-
     key = _table_key(case)
     if not rebuild and key in _MEMO:
         return _MEMO[key]
-    arrays = None if (rebuild or not use_cache) else cache.load(key)
-    if arrays is None:
-        t0 = time.perf_counter()
-        arrays = compute_table(case.shape_spectrum(), float(case.gamma))
-        LAST_BUILD_SECONDS[key] = time.perf_counter() - t0
+    tab = None if (rebuild or not use_cache) else cache.load_tables(key)
+    if tab is None:
+        arrays = None if (rebuild or not use_cache) else cache.load(key)
+        if arrays is None:
+            from .compute import (
+                compute_table,  # the build only (scipy, the contact mechanics: ~0.4 s to import)
+            )
+
+            t0 = time.perf_counter()
+            arrays = compute_table(case.shape_spectrum(), float(case.gamma))
+            LAST_BUILD_SECONDS[key] = time.perf_counter() - t0
+            if use_cache:
+                cache.save(key, arrays)
+        tab = Tables.from_arrays(arrays)
         if use_cache:
-            cache.save(key, arrays)
-    tab = Tables.from_arrays(arrays)
+            cache.save_tables(key, tab)
     _MEMO[key] = tab
     return tab
 

@@ -48,3 +48,43 @@ def save(key: str, table: dict) -> None:
     arrays = {k: np.asarray(v) for k, v in table.items() if np.asarray(v).dtype.kind in "fiub"}
     np.savez(tmp, _key=np.asarray(key), **arrays)
     os.replace(tmp, path)
+
+
+def load_tables(key: str):
+    """The interpolants (:class:`~ehl_jax.tabulate.interp.Tables`) saved for ``key`` by :func:`save_tables`, or
+    None. Loading them needs neither the table build nor its resampling (scipy.interpolate: 0.4 s to import)."""
+    path = cache_dir() / f"interp-{key}.pkl"
+    if not path.exists():
+        return None
+    try:
+        import pickle
+
+        import jax
+        import jax.numpy as jnp
+
+        with open(path, "rb") as fh:
+            stored_key, tab = pickle.load(fh)
+        if stored_key != key:
+            return None
+        return jax.tree_util.tree_map(jnp.asarray, tab)
+    except Exception:  # noqa: BLE001 - a broken cache file is simply rebuilt
+        return None
+
+
+def save_tables(key: str, tab) -> None:
+    """Save the interpolants of ``key`` (their arrays as numpy arrays) beside the table."""
+    import pickle
+
+    import jax
+
+    path = cache_dir() / f"interp-{key}.pkl"
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            pickle.dump((key, jax.tree_util.tree_map(np.asarray, tab)), fh)
+        os.replace(tmp, path)
+    except Exception:  # noqa: BLE001 - not cached: built again next time
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
