@@ -239,8 +239,8 @@ def test_friction_of_a_closed_stiff_contact_is_the_contact_friction_at_creeping_
 
 def test_stiff_closed_contact_transient_from_rest_runs_with_bounded_friction():
     """The same closed stiff contact started from rest (sinus 0.5 m/s, 1 Hz, a quarter period): the film invades
-    the closed contact and the run finishes in well under max_steps (the unbounded fluid friction of a closed cell
-    made the μ-change control take steps of 1e-9 s); μ stays finite and below τ1 A/w + the Couette bound at
+    the closed contact and the run finishes in well under max_steps (an unbounded fluid friction in a closed cell
+    drives the μ-change control to steps of 1e-9 s); μ stays finite and below τ1 A/w + the Couette bound at
     every step, and at the speed maximum the contact has lifted off (a full film carries the load)."""
     case = ej.Case(radius=14.2e-3, load=39.3, youngs_modulus=57.3e6, poisson_ratio=0.5, viscosity=1.5e-3,
                    tau_contact=0.47e6, h_rms=9.15e-9, hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7, name="ifas-9nm")
