@@ -6,6 +6,7 @@ rebuilt, never trusted.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 from pathlib import Path
@@ -50,9 +51,16 @@ def save(key: str, table: dict) -> None:
     os.replace(tmp, path)
 
 
+@functools.cache
+def _interp_fingerprint() -> str:
+    """Hash of the module that builds the interpolants: saved ones from another version of it are rebuilt."""
+    return hashlib.sha1((Path(__file__).parent / "interp.py").read_bytes()).hexdigest()[:16]
+
+
 def load_tables(key: str):
-    """The interpolants (:class:`~ehl_jax.tabulate.interp.Tables`) saved for ``key`` by :func:`save_tables`, or
-    None. Loading them needs neither the table build nor its resampling (scipy.interpolate: 0.4 s to import)."""
+    """The interpolants (:class:`~ehl_jax.tabulate.interp.Tables`) saved for ``key`` by :func:`save_tables` with
+    the same ``interp.py``, or None. Loading them needs neither the table build nor its resampling
+    (scipy.interpolate: 0.4 s to import)."""
     path = cache_dir() / f"interp-{key}.pkl"
     if not path.exists():
         return None
@@ -64,7 +72,7 @@ def load_tables(key: str):
 
         with open(path, "rb") as fh:
             stored_key, tab = pickle.load(fh)
-        if stored_key != key:
+        if stored_key != (key, _interp_fingerprint()):
             return None
         return jax.tree_util.tree_map(jnp.asarray, tab)
     except Exception:  # noqa: BLE001 - a broken cache file is simply rebuilt
@@ -81,7 +89,7 @@ def save_tables(key: str, tab) -> None:
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     try:
         with open(tmp, "wb") as fh:
-            pickle.dump((key, jax.tree_util.tree_map(np.asarray, tab)), fh)
+            pickle.dump(((key, _interp_fingerprint()), jax.tree_util.tree_map(np.asarray, tab)), fh)
         os.replace(tmp, path)
     except Exception:  # noqa: BLE001 - not cached: built again next time
         try:
