@@ -7,7 +7,7 @@ rigid cylinder, a contact of a few asperities). Each case: a 24-speed Stribeck c
 front; the first ``--transients`` cases also a transient from the dry start (a sinus or an
 accelerate–decelerate ramp). Checks: converged (no exception), every output finite, load balance
 ∫(p_cont + p_fluid)dx = w to 1e-6, p_fluid ≥ −1e-6 p_ref, |μ_fluid| below a bound from the model's own terms
-(:func:`fluid_friction_bound`: a finite but absurd friction counts as a failure).
+(:func:`ehl_jax.friction.fluid_friction_bound`: a finite but absurd friction counts as a failure).
 
 Prints a table of failures by regime (Λ = film estimate / h_rms − 1 at the failing speed: < 1 boundary, 1–3
 mixed, > 3 full film; v = 0 or the first speed: dry start), the non-finite count and the time per case; writes
@@ -31,6 +31,7 @@ import numpy as np  # noqa: E402
 from _machine import machine, write_json  # noqa: E402
 
 import ehl_jax as ej  # noqa: E402
+from ehl_jax.friction import fluid_friction_bound  # noqa: E402
 from ehl_jax.line_contact.grid import make_grid  # noqa: E402
 from ehl_jax.solvers.transient import film_estimate  # noqa: E402
 
@@ -96,23 +97,11 @@ def check_curve(case, curve, num) -> list[str]:
         p_ref = 2 * float(case.load) / (math.pi * float(curve.ell[i]))
         if not float(np.min(np.asarray(curve.p_fluid[i]))) >= -1e-6 * p_ref:
             problems.append(f"p_fluid < 0 at v = {curve.speed[i]:.3g}")
-        bound = fluid_friction_bound(case, curve, i, g)
+        bound = fluid_friction_bound(case, curve.speed[i], g.x, g.dx, curve.gap[i], curve.p_fluid[i])
         if not abs(float(curve.mu_fluid[i])) <= bound:
             problems.append(f"mu_fluid = {float(curve.mu_fluid[i]):.3g} above its bound {bound:.3g} at "
                             f"v = {curve.speed[i]:.3g}")
     return problems
-
-
-def fluid_friction_bound(case, curve, i, grid) -> float:
-    """An upper bound of |μ_fluid| from the model's own terms (a blow-up detector, not an estimate): the Couette
-    stress η|v|(φ_f + φ_fs)/ū taken as 10 η|v|/u_c (φ_f ≤ ū/u_c by its definition, φ_fs of the same order), plus
-    twice the Poiseuille stress ½ ū|dp/dx|, over the domain."""
-    dx, x = np.asarray(grid.dx), np.asarray(grid.x)
-    v = abs(float(curve.speed[i]))
-    couette = 10.0 * float(case.viscosity) * v * float(np.sum(dx)) / float(case.cutoff_gap)
-    dpdx = np.gradient(np.asarray(curve.p_fluid[i]), x)
-    pois = 2.0 * 0.5 * float(np.sum(np.abs(np.asarray(curve.gap[i]) * dpdx) * dx))
-    return (couette + pois) / float(case.load)
 
 
 class _Skip(Exception):

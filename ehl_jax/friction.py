@@ -86,3 +86,18 @@ def observables(model, y, v, direction=None) -> dict:
 SCALARS = ("mu", "mu_contact", "mu_fluid", "solid_load_ratio", "contact_width", "contact_area_ratio", "min_gap",
            "central_gap", "u0")
 FIELDS = ("x", "gap", "p_fluid", "p_cont", "shear_stress", "contact_area")
+
+
+def fluid_friction_bound(case, speed, x, dx, gap, p_fluid) -> float:
+    """An upper bound of |μ_fluid| of a state from the model's own terms (a blow-up detector, not an estimate).
+
+    The Couette stress η|v|(φ_f + φ_fs)/ū is taken as 10 η|v|/u_c (φ_f ≤ ū/u_c by its definition, spec §8.1; φ_fs
+    of the same order), the pressure-driven stress ½ φ_fp ū |∂p/∂x| as ū |∂p/∂x| (φ_fp ≤ 1), both integrated over
+    the domain and divided by the load. ``speed`` m/s; ``x`` cell centres and ``dx`` cell widths, m; ``gap`` the
+    mean gap ū, m; ``p_fluid`` Pa (numpy arrays of the cells, e.g. a :class:`~ehl_jax.StribeckResult` speed's)."""
+    import numpy as np
+
+    x, dx = np.asarray(x, float), np.asarray(dx, float)
+    couette = 10.0 * float(case.viscosity) * abs(float(speed)) * float(np.sum(dx)) / float(case.cutoff_gap)
+    poiseuille = float(np.sum(np.abs(np.asarray(gap, float) * np.gradient(np.asarray(p_fluid, float), x)) * dx))
+    return (couette + poiseuille) / float(case.load)

@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
 import ehl_jax as ej
+from ehl_jax.friction import fluid_friction_bound
 from ehl_jax.line_contact.grid import make_grid
 from ehl_jax.reference import hertz
 from ehl_jax.solvers.steady import difficulty, full_film_speed
@@ -187,12 +188,9 @@ def _check_balance(case, r, num):
         assert float(np.sum(p * dx)) == pytest.approx(float(case.load), rel=1e-6), r.speed[i]
         p_ref = 2 * float(case.load) / (math.pi * float(r.ell[i]))
         assert float(np.min(np.asarray(r.p_fluid[i]))) >= -1e-6 * p_ref, r.speed[i]
-        # μ_fluid below the model's own bound: Couette stress ≤ 10 η|v|/u_c (φ_f ≤ ū/u_c), twice the Poiseuille part
-        g = make_grid(float(r.ell[i]), num)
-        x, dxi = np.asarray(g.x), np.asarray(g.dx)
-        couette = 10.0 * case.viscosity * abs(float(r.speed[i])) * float(np.sum(dxi)) / case.cutoff_gap
-        pois = float(np.sum(np.abs(np.asarray(r.gap[i]) * np.gradient(np.asarray(r.p_fluid[i]), x)) * dxi))
-        assert abs(float(r.mu_fluid[i])) <= (couette + pois) / case.load, r.speed[i]
+        g = make_grid(float(r.ell[i]), num)  # μ_fluid below the model's own bound (φ_f ≤ ū/u_c)
+        bound = fluid_friction_bound(case, r.speed[i], g.x, g.dx, r.gap[i], r.p_fluid[i])
+        assert abs(float(r.mu_fluid[i])) <= bound, r.speed[i]
 
 
 # no shrinking: each example is a Stribeck curve (seconds), and a failing example is reported as drawn
@@ -223,11 +221,15 @@ def test_random_realistic_cases_converge(radius, load, hard, log_e, eta, log_h, 
     assert float(r.solid_load_ratio[0]) == pytest.approx(1.0, abs=1e-6)
 
 
+#: a stiff contact law (IFAS shape, 9 nm on 57 MPa under 39 N/m): the contact closes completely at rest
+IFAS_9NM = ej.Case(radius=14.2e-3, load=39.3, youngs_modulus=57.3e6, poisson_ratio=0.5, viscosity=1.5e-3,
+                   tau_contact=0.47e6, h_rms=9.15e-9, hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7, name="ifas-9nm")
+
+
 def test_friction_of_a_closed_stiff_contact_is_the_contact_friction_at_creeping_speed():
     """A stiff contact law closes the contact at rest (mean gap 1e-127 m): at 1e-6 m/s the friction is the contact
     part τ1 A/w, and the fluid part stays below the Couette bound η|v|/u_c over the domain (φ_f ≤ ū/u_c)."""
-    case = ej.Case(radius=14.2e-3, load=39.3, youngs_modulus=57.3e6, poisson_ratio=0.5, viscosity=1.5e-3,
-                   tau_contact=0.47e6, h_rms=9.15e-9, hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7, name="ifas-9nm")
+    case = IFAS_9NM
     r = ej.stribeck(case, [0.0, 1e-6, 1e-5], numerics=COARSE)
     assert float(r.min_gap[1]) < 1e-100  # closed
     L = float(np.sum(np.asarray(make_grid(float(r.ell[1]), COARSE).dx)))
@@ -242,8 +244,7 @@ def test_stiff_closed_contact_transient_from_rest_runs_with_bounded_friction():
     the closed contact and the run finishes in well under max_steps (an unbounded fluid friction in a closed cell
     drives the μ-change control to steps of 1e-9 s); μ stays finite and below τ1 A/w + the Couette bound at
     every step, and at the speed maximum the contact has lifted off (a full film carries the load)."""
-    case = ej.Case(radius=14.2e-3, load=39.3, youngs_modulus=57.3e6, poisson_ratio=0.5, viscosity=1.5e-3,
-                   tau_contact=0.47e6, h_rms=9.15e-9, hurst=0.8, q0=311.0, qr=311.0, q1=5.9e7, name="ifas-9nm")
+    case = IFAS_9NM
     r = ej.transient(case, ej.Sinus(amplitude=0.5, frequency=1.0), 0.25, numerics=COARSE, progress=False,
                      error_check=False, max_steps=5000)
     mu = np.asarray(r.mu)

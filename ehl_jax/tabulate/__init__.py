@@ -42,9 +42,8 @@ def table_for(case, rebuild: bool = False, use_cache: bool = True) -> Tables:
     if tab is None:
         arrays = None if (rebuild or not use_cache) else cache.load(key)
         if arrays is None:
-            from .compute import (
-                compute_table,  # the build only (scipy, the contact mechanics: ~0.4 s to import)
-            )
+            # the build only: scipy and the contact mechanics take ~0.4 s to import
+            from .compute import compute_table
 
             t0 = time.perf_counter()
             arrays = compute_table(case.shape_spectrum(), float(case.gamma))
