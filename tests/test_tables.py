@@ -53,6 +53,31 @@ def test_exact_scaling_against_an_independent_build():
     np.testing.assert_allclose(np.asarray(ct3.p_cont(gaps)), lam * np.asarray(ct1.p_cont(gaps / lam)), rtol=1e-12)
 
 
+def test_hermite_columns_agree_with_interpax(ct):
+    """The tables' own uniform-grid Hermite evaluation against interpax's generic cubic Hermite (same knots, same
+    slopes): values and slopes at random points, the knots and beyond both ends (clamped, zero slope)."""
+    import interpax
+
+    tab = ct.tab
+    rng = np.random.default_rng(3)
+    for col in (tab.ln_s, tab.log_pi_of_s, *tab.factors.values()):
+        x = np.asarray(col.x)
+        xq = np.concatenate([rng.uniform(x[0], x[-1], 400), x, [x[0] - 3.0, x[-1] + 5.0]])
+        ref = interpax.interp1d(jnp.clip(xq, x[0], x[-1]), col.x, col.f, method="cubic", fx=col.fx,
+                                even_spacing=True)
+        scale = float(np.max(np.abs(np.asarray(col.f))))
+        np.testing.assert_allclose(np.asarray(col(jnp.asarray(xq))), np.asarray(ref), rtol=1e-12,
+                                   atol=1e-13 * scale)
+        inner = jnp.asarray(xq[:400])
+        slope = jax.vmap(jax.grad(col))(inner)
+        ref_slope = interpax.interp1d(inner, col.x, col.f, method="cubic", fx=col.fx, derivative=1,
+                                      even_spacing=True)
+        np.testing.assert_allclose(np.asarray(slope), np.asarray(ref_slope), rtol=1e-9,
+                                   atol=1e-11 * scale / (x[1] - x[0]))
+        outside = jnp.asarray([x[0] - 3.0, x[-1] + 5.0])
+        np.testing.assert_array_equal(np.asarray(jax.vmap(jax.grad(col))(outside)), 0.0)
+
+
 def test_limits_of_the_interpolants(ct):
     h = CASE.h_rms
     far = np.array([30.0, 100.0, 1000.0]) * h  # beyond the table: asymptotes

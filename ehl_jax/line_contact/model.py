@@ -80,8 +80,9 @@ class Model(eqx.Module):
         ct, num = self.ct, self.num
         lp, P, lu = self.unpack(y)
         h = ct.case.h_rms
-        gap = ct.gap_of(lp)
-        fac = ct.factors_of(lp)
+        s = ct.tab.s_of_log_pi(lp)
+        gap = h * s  # = ct.gap_of(lp)
+        fac = ct.factors_of(lp, s)
         p_f = P * self.p_ref
         return dict(
             lp=lp, gap=gap, p_cont=ct.p_cont_of(lp), p_fluid=p_f, u0=h * lu, factors=fac,

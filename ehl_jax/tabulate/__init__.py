@@ -101,11 +101,13 @@ class CaseTables(eqx.Module):
         return self.tab.area_of_log_pi(jnp.maximum(lp, LOG_PI_FLOOR))
 
     def factors_of(self, lp, s=None) -> dict:
-        """φ_p, φ_s (placement sign applied), φ_f, φ_fs, φ_fp at ln π (``s = ū/h_rms`` if known already)."""
+        """φ_p, φ_s (placement sign applied), φ_f, φ_fs, φ_fp at ln π (``s``: ū/h_rms at ln π, if known
+        already)."""
+        s = self.tab.s_of_log_pi(lp) if s is None else s
         if self.case.flow_model == "patir-cheng":
-            return self._patir_cheng(self.tab.s_of_log_pi(lp) if s is None else s)
+            return self._patir_cheng(s)
         cols = self.tab.cutoff_columns(jnp.log(self.case.cutoff_gap / self.case.h_rms))
-        f = {k: self.tab.factor(k, lp, cols) for k in ("phi_p", "phi_s", "phi_fp", "phi_fs", "phi_f")}
+        f = {k: self.tab.factor(k, lp, cols, s) for k in ("phi_p", "phi_s", "phi_fp", "phi_fs", "phi_f")}
         f["phi_s"] = self.shear_sign * f["phi_s"]
         return f
 
@@ -150,7 +152,8 @@ class CaseTables(eqx.Module):
 
     def _f(self, name, gap):
         gap = jnp.asarray(gap)
-        return self.factors_of(self.log_pi(gap), gap / self.case.h_rms)[name]
+        s = gap / self.case.h_rms if self.case.flow_model == "patir-cheng" else None  # Persson: s of ln π
+        return self.factors_of(self.log_pi(gap), s)[name]
 
     def phi_p(self, gap):
         """Pressure flow factor φ_p(ū)."""

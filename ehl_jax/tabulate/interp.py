@@ -8,8 +8,9 @@ s = ū/h_rms: at fixed spectral shape, multiplying C by λ² multiplies h_rms, �
 
 which is exact, so gradients with respect to E* and h_rms need no table rebuild.
 
-Interpolation: C¹ monotone (Fritsch–Carlson/PCHIP slopes) cubic Hermite on a uniform ln π grid, evaluated with
-``interpax`` (slopes precomputed once). Outside the table:
+Interpolation: C¹ monotone (Fritsch–Carlson/PCHIP slopes) cubic Hermite on a uniform ln π grid (slopes precomputed
+once), evaluated by :class:`_Hermite` directly on the uniform grid; ``interpax`` interpolates the φ_f columns across the
+cut-off ratios and the viscosity ratio between the P(u) rows (once per model, not per node). Outside the table:
 
 * large gaps (π below the table): the asymptote of spec §5.4, s = s_end + (ln π_end − ln π)/α, and the large-gap
   forms of spec §7.1/§9.3 for the factors, scaled to match the table end (continuous values);
@@ -35,29 +36,48 @@ def _uniform(x: np.ndarray) -> bool:
 
 
 class _Hermite(eqx.Module):
-    """Cubic Hermite interpolant on a uniform grid with precomputed monotone slopes."""
+    """Cubic Hermite interpolant of one column on a uniform grid with precomputed monotone slopes."""
 
     x: jax.Array
     f: jax.Array
     fx: jax.Array
 
     @classmethod
-    def build(cls, x, f, axis=0):
+    def build(cls, x, f):
         x = np.asarray(x, float)
         f = np.asarray(f, float)
+        if f.shape != x.shape:
+            raise ValueError("a Hermite column takes one value per grid point")
         if not _uniform(x):
             raise ValueError("table grid must be uniform in ln pi")
         from scipy.interpolate import (
             PchipInterpolator,  # at build time only (scipy.interpolate: 0.4 s to import)
         )
 
-        fx = PchipInterpolator(x, f, axis=axis).derivative()(x)
+        fx = PchipInterpolator(x, f).derivative()(x)
         return cls(jnp.asarray(x), jnp.asarray(f), jnp.asarray(fx))
 
-    def __call__(self, xq, derivative: int = 0):
-        xq = jnp.clip(xq, self.x[0], self.x[-1])
-        return interpax.interp1d(xq, self.x, self.f, method="cubic", fx=self.fx, derivative=derivative,
-                                 even_spacing=True)
+    def __call__(self, xq):
+        """The interpolant at ``xq`` (any shape), clamped to the grid's ends (zero slope beyond them).
+
+        Evaluated directly on the uniform grid (cell index by one division, the Hermite basis in t ∈ [0, 1]):
+        about 20 operations per call, where ``interpax.interp1d`` traces all its derivative orders and
+        extrapolation branches (~600 jaxpr equations per call). The solvers evaluate the tables ~50 times per
+        residual and Jacobian, so the generic call made 70 % of every compiled solver, and its size is what a
+        fresh process pays to load the program (tests/test_tables.py checks the two agree)."""
+        x, f, fx = self.x, self.f, self.fx
+        n = x.shape[0]
+        h = (x[-1] - x[0]) / (n - 1)
+        u = (jnp.clip(xq, x[0], x[-1]) - x[0]) / h
+        i = jnp.clip(jnp.floor(u).astype(jnp.int32), 0, n - 2)
+        t = u - i
+        t2 = t * t
+        t3 = t2 * t
+        h00 = 2.0 * t3 - 3.0 * t2 + 1.0
+        h10 = t3 - 2.0 * t2 + t
+        h01 = 3.0 * t2 - 2.0 * t3
+        h11 = t3 - t2
+        return h00 * f[i] + h01 * f[i + 1] + h * (h10 * fx[i] + h11 * fx[i + 1])
 
 
 def _f64(x) -> jax.Array:
@@ -171,11 +191,12 @@ class Tables(eqx.Module):
             out.append(_Hermite(self.log_pi, col, _pchip_slopes_jax(self.log_pi, col)))
         return tuple(out)
 
-    def factor(self, name: str, lp, cut_cols: tuple | None = None):
+    def factor(self, name: str, lp, cut_cols: tuple | None = None, s=None):
         """φ_p, φ_s (stationary-roughness sign), φ_fp, φ_fs or φ_f at ln π; the last two need ``cut_cols`` from
-        :meth:`cutoff_columns`."""
+        :meth:`cutoff_columns`. ``s``: :meth:`s_of_log_pi` at ``lp`` where the caller has it (one evaluation
+        serves every factor)."""
         lo = self.log_pi[0]
-        s = self.s_of_log_pi(lp)
+        s = self.s_of_log_pi(lp) if s is None else s
         r = self.s_lo / jnp.maximum(s, self.s_lo)  # h/ū relative to the large-gap end, ≤ 1 beyond it
         if name == "phi_f":
             inner = cut_cols[0](lp)
