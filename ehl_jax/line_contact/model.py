@@ -75,14 +75,15 @@ class Model(eqx.Module):
         n = self.n
         return y[:n], y[n : 2 * n], y[2 * n]
 
-    def fields(self, y) -> dict:
-        """Physical fields of a state vector (SI units)."""
+    def fields(self, y, friction: bool = True) -> dict:
+        """Physical fields of a state vector (SI units); ``friction=False``: without the friction factors (the
+        fields of the residual)."""
         ct, num = self.ct, self.num
         lp, P, lu = self.unpack(y)
         h = ct.case.h_rms
         s = ct.tab.s_of_log_pi(lp)
         gap = h * s  # = ct.gap_of(lp)
-        fac = ct.factors_of(lp, s)
+        fac = ct.factors_of(lp, s, friction)
         p_f = P * self.p_ref
         return dict(
             lp=lp, gap=gap, p_cont=ct.p_cont_of(lp), p_fluid=p_f, u0=h * lu, factors=fac,
@@ -109,7 +110,7 @@ class Model(eqx.Module):
     def _reynolds_rows(self, lp, P, lu, v, tr):
         """Complementarity rows φ(P_i, R_i): local in (ln π, P) — row i touches cells i−b … i+b only."""
         y = jnp.concatenate([lp, P, lu[None]])
-        F = self.fields(y)
+        F = self.fields(y, friction=False)
         out, G = self.outflow(F, v)
         Q = self.p_ref * (G[:-1] + G[1:]) + 0.5 * jnp.abs(v) * F["gap"]
         if tr is not None:
@@ -264,7 +265,7 @@ class Model(eqx.Module):
     def remap(self, y_old, old: "Model"):
         """Map a state from another grid (continuation in speed): ln π and p_fluid interpolated in x; beyond the
         old domain the gap is extended by x²/(2R) and converted to ln π."""
-        F = old.fields(y_old)
+        F = old.fields(y_old, friction=False)
         x_old, x = old.grid.x, self.grid.x
         R = self.ct.case.radius
         g = jnp.interp(x, x_old, F["gap"])

@@ -452,7 +452,7 @@ def _pseudo_transient(case, tab, v, y_from, ell_from, num: Numerics):
 
     def body(c):
         y, dt, k, _ = c
-        tr = Transient(gap_prev=model.fields(y)["gap"], out_prev=jnp.zeros(num.n_cells), dt=dt,
+        tr = Transient(gap_prev=model.fields(y, friction=False)["gap"], out_prev=jnp.zeros(num.n_cells), dt=dt,
                        theta=jnp.asarray(1.0))
         y_new, st = solve_state(stepper, v, y, tr)
         ok = st.converged

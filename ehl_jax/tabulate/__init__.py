@@ -100,14 +100,17 @@ class CaseTables(eqx.Module):
     def area_of(self, lp):
         return self.tab.area_of_log_pi(jnp.maximum(lp, LOG_PI_FLOOR))
 
-    def factors_of(self, lp, s=None) -> dict:
-        """φ_p, φ_s (placement sign applied), φ_f, φ_fs, φ_fp at ln π (``s``: ū/h_rms at ln π, if known
-        already)."""
+    def factors_of(self, lp, s=None, friction: bool = True) -> dict:
+        """φ_p, φ_s (placement sign applied), and with ``friction`` φ_f, φ_fs, φ_fp, at ln π (``s``: ū/h_rms at
+        ln π, if known already). The Reynolds rows need the flow factors only: without the friction factors (and
+        their cut-off columns) the solvers' programs are smaller to trace and compile."""
         s = self.tab.s_of_log_pi(lp) if s is None else s
         if self.case.flow_model == "patir-cheng":
-            return self._patir_cheng(s)
-        cols = self.tab.cutoff_columns(jnp.log(self.case.cutoff_gap / self.case.h_rms))
-        f = {k: self.tab.factor(k, lp, cols, s) for k in ("phi_p", "phi_s", "phi_fp", "phi_fs", "phi_f")}
+            f = self._patir_cheng(s)
+            return f if friction else {k: f[k] for k in ("phi_p", "phi_s")}
+        names = ("phi_p", "phi_s", "phi_fp", "phi_fs", "phi_f") if friction else ("phi_p", "phi_s")
+        cols = self.tab.cutoff_columns(jnp.log(self.case.cutoff_gap / self.case.h_rms)) if friction else None
+        f = {k: self.tab.factor(k, lp, cols, s) for k in names}
         f["phi_s"] = self.shear_sign * f["phi_s"]
         return f
 

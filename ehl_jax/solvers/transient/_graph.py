@@ -76,7 +76,7 @@ def _dry_state(case, tab, ell, num):
 
     model = _model(case, tab, ell, num)
     guess = _dry_guess(case, tab, ell, num)
-    g = model.fields(guess)["gap"]
+    g = model.fields(guess, friction=False)["gap"]
     tr = Transient(gap_prev=g, out_prev=jnp.zeros(num.n_cells), dt=_f64(DT_DRY), theta=_f64(1.0))
     y, st = _step_solve(model, _f64(0.0), tr, guess)
     return y, st[0] > 0.5

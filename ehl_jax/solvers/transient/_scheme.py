@@ -79,7 +79,7 @@ def _point_values(model: Model, y, v):
     """Observables (scalars with :data:`EXTRA_SCALARS`), gap and net outflow of a state at the kinematics' speed v;
     for a driven state the gap and outflow vectors end with the drive's entries and their rates."""
     obs, yf, vs = _observables(model, y, v)
-    F = model.fields(yf)
+    F = model.fields(yf, friction=False)
     out, _ = model.outflow(F, vs)
     sc = {k: obs[k] for k in SCALARS}
     sc["volume"] = jnp.sum(F["gap"] * model.grid.dx)
