@@ -178,7 +178,11 @@ def table_rows(case, points: int = 200, lo: float = 0.05, hi: float = 20.0, case
 def _table_columns():
     import jax
 
-    return jax.jit(lambda ct, gap: {col: getattr(ct, meth)(gap) for col, meth in _TABLE_SOURCE.items()})
+    def columns(ct, gap):
+        fac = ct.factors(gap)  # the five factors in one evaluation
+        return {col: fac[meth] if meth in fac else getattr(ct, meth)(gap) for col, meth in _TABLE_SOURCE.items()}
+
+    return jax.jit(columns)
 
 
 def stribeck_rows(result) -> dict:

@@ -153,10 +153,14 @@ class CaseTables(eqx.Module):
         """Relative real contact area A/A0 at mean gap ū (m)."""
         return self.area_of(self.log_pi(gap))
 
-    def _f(self, name, gap):
+    def factors(self, gap) -> dict:
+        """All five factors at mean gap ū (m), one evaluation: φ_p, φ_s, φ_f, φ_fs, φ_fp."""
         gap = jnp.asarray(gap)
         s = gap / self.case.h_rms if self.case.flow_model == "patir-cheng" else None  # Persson: s of ln π
-        return self.factors_of(self.log_pi(gap), s)[name]
+        return self.factors_of(self.log_pi(gap), s)
+
+    def _f(self, name, gap):
+        return self.factors(gap)[name]
 
     def phi_p(self, gap):
         """Pressure flow factor φ_p(ū)."""
