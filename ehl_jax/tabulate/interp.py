@@ -62,9 +62,9 @@ class _Hermite(eqx.Module):
 
         Evaluated directly on the uniform grid (cell index by one division, the Hermite basis in t ∈ [0, 1]):
         about 20 operations per call, where ``interpax.interp1d`` traces all its derivative orders and
-        extrapolation branches (~600 jaxpr equations per call). The solvers evaluate the tables ~50 times per
-        residual and Jacobian, so the generic call made 70 % of every compiled solver, and its size is what a
-        fresh process pays to load the program (tests/test_tables.py checks the two agree)."""
+        extrapolation branches (~190 jaxpr equations per call: its 113 calls were 58 % of the Stribeck march's
+        program). A program's size is what a process pays to trace, compile and load it (tests/test_tables.py
+        checks the two evaluations agree)."""
         x, f, fx = self.x, self.f, self.fx
         n = x.shape[0]
         h = (x[-1] - x[0]) / (n - 1)
