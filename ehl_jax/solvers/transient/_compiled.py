@@ -232,7 +232,8 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         new["n_att"] = S["n_att"] + 1
         new["n_rej"] = S["n_rej"] + reject.astype(jnp.int32)
         new["n_fail"] = S["n_fail"] + failed.astype(jnp.int32)
-        res = _residual_norms(model, y1, v1, tr)
+        # the residual blocks are only reported for a failed attempt (a cond: one branch runs, outside jax.vmap)
+        res = jax.lax.cond(ok, lambda: jnp.zeros(3, f64), lambda: _residual_norms(model, y1, v1, tr))
         new["fail"] = jnp.where(ok, S["fail"], jnp.concatenate([jnp.stack([t1, v1, dt]), res, st[1:2]]))
         too_small = failed & (dt / REPAIR_SHRINK < jnp.maximum(fail_ref / REPAIR_MAX_REDUCTION, ctrl["dt_min"]))
         # the L-stable fallback: a θ-method run (θ < 1) that cannot repair a step goes on with BDF2 from its last
