@@ -10,6 +10,11 @@ structure and static values of the arguments and their shapes and dtypes — and
 saves and runs. Calls under ``jax.grad``/``jax.jit``/``jax.vmap`` (tracers) use the jitted function itself, as
 does everything when ``EHL_JAX_EXPORT=0``. An entry that cannot be read (a different JAX, a damaged file) is
 rebuilt.
+
+``fn.prepare(*specs)`` loads or exports and compiles the program of a later call in a background thread (XLA
+compiles and loads without the GIL): the Stribeck curve prepares its march while its start compiles or loads and
+runs, so on two cores the two programs' compiles (cold cache) or loads (warm) overlap. The call waits for the
+thread and runs the compiled executable it left.
 """
 
 from __future__ import annotations
@@ -20,6 +25,7 @@ import inspect
 import os
 import pickle
 import tempfile
+import threading
 from pathlib import Path
 
 import flatbuffers  # noqa: F401 - jax.export serialises with it; without it exports fail at the first save
@@ -29,6 +35,12 @@ import jax.numpy as jnp
 from . import _config
 
 _MEMO: dict = {}
+#: key → compiled executable of a prepared program (:func:`exported`'s ``prepare``)
+_COMPILED: dict = {}
+#: key → thread preparing it
+_PENDING: dict = {}
+#: keys of the calls this process ran on a prepared executable
+PREPARED_RUNS: list = []
 #: keys of the programs exported (traced and serialised) by this process
 EXPORTED: list = []
 
@@ -72,31 +84,80 @@ def exported(static_argnames=()):
 
         sig = inspect.signature(fn)
 
-        @functools.wraps(fn)
-        def call(*args, **kwargs):
+        def _parts(args, kwargs):
+            """(leaves, treedef, statics, specs, key) of a call; leaves None where a tracer is among them."""
             bound = sig.bind(*args, **kwargs)
             bound.apply_defaults()
             named = dict(bound.arguments)
             statics = {k: named.pop(k) for k in static_argnames if k in named}
-            args, kwargs = (), named
-            leaves, treedef = jax.tree_util.tree_flatten((args, kwargs))
-            if not enabled() or any(isinstance(x, jax.core.Tracer) for x in leaves):
-                return jitted(*args, **kwargs, **statics)
-            leaves = [x if isinstance(x, jax.Array) else jnp.asarray(x) for x in leaves]
+            leaves, treedef = jax.tree_util.tree_flatten(((), named))
+            if any(isinstance(x, jax.core.Tracer) for x in leaves):
+                return None, treedef, statics, None, None
+            leaves = [x if isinstance(x, (jax.Array, jax.ShapeDtypeStruct)) else jnp.asarray(x) for x in leaves]
             specs = [jax.ShapeDtypeStruct(x.shape, x.dtype, weak_type=x.weak_type) for x in leaves]
             key_src = repr((name, _source_key(), str(treedef), sorted((k, repr(v)) for k, v in statics.items()),
                             [(s.shape, str(s.dtype), s.weak_type) for s in specs]))
-            key = hashlib.sha256(key_src.encode()).hexdigest()[:24]
+            return leaves, treedef, statics, specs, hashlib.sha256(key_src.encode()).hexdigest()[:24]
+
+        def _entry(treedef, specs, statics, key):
+            """(export, output tree) from memory, from a preparation in flight, from disk, or exported now."""
+            pending = _PENDING.pop(key, None)
+            if pending is not None:
+                pending.join()
             entry = _MEMO.get(key) or _load(key)
             if entry is None:
                 entry = _export(fn, treedef, specs, statics, key)
-                if entry is None:  # not exportable: the jitted function
-                    return jitted(*args, **kwargs, **statics)
-            exp, out_tree = entry
-            _MEMO[key] = entry
-            return jax.tree_util.tree_unflatten(out_tree, exp.call(*leaves))
+            if entry is not None:
+                _MEMO[key] = entry
+            return entry
+
+        @functools.wraps(fn)
+        def call(*args, **kwargs):
+            leaves, treedef, statics, specs, key = _parts(args, kwargs)
+            if not enabled() or leaves is None:
+                return jitted(*args, **kwargs)
+            entry = _entry(treedef, specs, statics, key)
+            if entry is None:  # not exportable: the jitted function
+                return jitted(*args, **kwargs)
+            run, out_tree = entry[0], entry[1]
+            runner = _COMPILED.get(key)
+            if runner is not None:
+                try:
+                    out = runner(*leaves)
+                except (TypeError, ValueError):  # arguments the prepared executable does not take: the export
+                    _COMPILED.pop(key, None)
+                else:
+                    PREPARED_RUNS.append(key)
+                    return jax.tree_util.tree_unflatten(out_tree, out)
+            return jax.tree_util.tree_unflatten(out_tree, run.call(*leaves))
+
+        def prepare(*args, **kwargs):
+            """Start loading (or exporting) and compiling the program of a later call in a background thread;
+            arguments may be ``jax.ShapeDtypeStruct``. XLA compiles without the GIL: a caller that meanwhile
+            compiles or loads another program overlaps the two (two cores: about the shorter one's time saved).
+            The later call waits for it. A no-op where the program is ready, being prepared, or disabled."""
+            if not enabled():
+                return
+            leaves, treedef, statics, specs, key = _parts(args, kwargs)
+            if leaves is None or key in _COMPILED or key in _PENDING:
+                return
+
+            def work():
+                try:
+                    entry = _MEMO.get(key) or _load(key) or _export(fn, treedef, specs, statics, key)
+                    if entry is None:
+                        return
+                    _MEMO[key] = entry
+                    _COMPILED[key] = jax.jit(entry[0].call).lower(*specs).compile()
+                except Exception:  # noqa: BLE001 - the call itself loads or exports and reports
+                    pass
+
+            th = threading.Thread(target=work, name=f"ehl_jax-prepare-{fn.__qualname__}", daemon=True)
+            _PENDING[key] = th
+            th.start()
 
         call.jitted = jitted
+        call.prepare = prepare
         return call
 
     return wrap

@@ -81,3 +81,34 @@ def test_exported_transient_march_gives_the_jitted_numbers(monkeypatch, tmp_path
     assert exp.steps == plain.steps
     np.testing.assert_allclose(np.asarray(exp.mu), np.asarray(plain.mu), rtol=1e-10)
     np.testing.assert_allclose(np.asarray(exp.min_gap), np.asarray(plain.min_gap), rtol=1e-10)
+
+
+PREPARE_SCRIPT = r"""
+import json, threading, time
+import jax, jax.numpy as jnp
+from ehl_jax import _programs
+
+@_programs.exported(static_argnames=("n",))
+def poly(x, c, n):
+    return sum(c[k] * x**k for k in range(n))
+
+x, c = jnp.linspace(0.0, 1.0, 5), jnp.arange(1.0, 5.0)
+poly.prepare(jax.ShapeDtypeStruct(x.shape, x.dtype), c, n=4)
+poly.prepare(jax.ShapeDtypeStruct(x.shape, x.dtype), c, n=4)  # in flight: no second thread
+threads = [t.name for t in threading.enumerate() if t.name.startswith("ehl_jax-prepare")]
+y = poly(x, c, n=4)
+other = poly(x, c, n=3)  # not prepared: the export's own call
+print(json.dumps(dict(y=y.tolist(), other=other.tolist(), threads=len(threads), runs=len(_programs.PREPARED_RUNS),
+                      exported=len(_programs.EXPORTED))))
+"""
+
+
+def test_a_prepared_program_is_compiled_in_the_background_and_serves_the_call(tmp_path):
+    env = dict(os.environ, EHL_JAX_CACHE=str(tmp_path), EHL_JAX_EXPORT="1")
+    p = subprocess.run([sys.executable, "-c", PREPARE_SCRIPT], env=env, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    out = json.loads(p.stdout.strip().splitlines()[-1])
+    x = np.linspace(0.0, 1.0, 5)
+    np.testing.assert_allclose(out["y"], 1 + 2 * x + 3 * x**2 + 4 * x**3, rtol=1e-15)
+    np.testing.assert_allclose(out["other"], 1 + 2 * x + 3 * x**2, rtol=1e-15)
+    assert out["threads"] <= 1 and out["runs"] == 1 and out["exported"] == 2

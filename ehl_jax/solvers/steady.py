@@ -126,12 +126,25 @@ def _march(case, tab, speeds, y_start, ell_start, num: Numerics):
 SPEEDS_MIN = 32
 
 
+def _padded_length(n: int) -> int:
+    return max(SPEEDS_MIN, 1 << (n - 1).bit_length())
+
+
+def _prepare_march(case, tab, n_speeds: int, num):
+    """Load or compile the march's program (of ``n_speeds`` speeds) in the background while the start's program
+    loads or compiles and runs: on a cold cache the two XLA compiles overlap on two cores
+    (:func:`ehl_jax._programs.exported`)."""
+    f64 = jnp.float64
+    _march.prepare(case, tab, jax.ShapeDtypeStruct((_padded_length(n_speeds),), f64),
+                   jax.ShapeDtypeStruct((2 * num.n_cells + 1,), f64), jax.ShapeDtypeStruct((), f64), num=num)
+
+
 def _march_padded(case, tab, speeds, y_start, ell_start, num):
     """:func:`_march` over the speeds padded (repeating the last) to a power of two ≥ :data:`SPEEDS_MIN`, so curves of different
     lengths share compiled code; the padding converges in zero iterations and is cut off. The padding is done
     before the jitted march (not inside it: the jitted program would then be keyed on the unpadded length)."""
     n = speeds.shape[0]
-    m = max(SPEEDS_MIN, 1 << (n - 1).bit_length())
+    m = _padded_length(n)
     padded = jnp.concatenate([speeds, jnp.broadcast_to(speeds[-1:], (m - n,))]) if m > n else speeds
     out = _march(case, tab, padded, y_start, ell_start, num=num)
     return jax.tree_util.tree_map(lambda a: a[:n], out)
@@ -615,6 +628,8 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
     if initial is not None:
         y0, ell0 = initial.state, initial.ell
     elif primal is None:
+        if not traced:
+            _prepare_march(case, tab, sp.shape[0], num)
         y0, ell0 = _start(case, tab, sp[0], num)
     if traced:
         if primal is not None:
