@@ -18,6 +18,17 @@ MIN_CELLS = 10
 EXIT_OK, EXIT_OS, EXIT_INPUT, EXIT_CONVERGENCE, EXIT_INTERRUPT = 0, 1, 2, 3, 130
 
 
+def preload_plotting() -> None:
+    """Import the plotting module (matplotlib: ~0.5 s of Python) in a background thread while the command loads
+    and runs its XLA programs (C++, without the GIL): on two cores the import is off the critical path. The
+    command's own ``from ..plotting import ...`` waits for it (the import lock)."""
+    import importlib
+    import threading
+
+    threading.Thread(target=importlib.import_module, args=("ehl_jax.plotting",), name="ehl_jax-import-plotting",
+                     daemon=True).start()
+
+
 # -- messages -----------------------------------------------------------------------------------------------------
 def _one_line(msg: object) -> str:
     return " ".join(str(msg).split()) or type(msg).__name__

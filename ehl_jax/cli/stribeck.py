@@ -21,6 +21,7 @@ from ._common import (
     _out_dir,
     _start_outputs,
     load_case,
+    preload_plotting,
     prepare_tables,
 )
 
@@ -125,6 +126,7 @@ def cmd_stribeck(args: argparse.Namespace) -> int:
     cases = [load_case(args.case), *(load_case(s) for s in args.compare)]
     out = _out_dir(args.out)
     num = _numerics(args.cells)
+    preload_plotting()
     results = compute_stribeck(cases, speeds, num, say)
     _start_outputs(out)
     files = write_stribeck_outputs(out, cases, results, say)

@@ -15,6 +15,7 @@ from ._common import (
     _out_dir,
     _start_outputs,
     load_case,
+    preload_plotting,
     prepare_tables,
 )
 
@@ -56,6 +57,7 @@ def cmd_tables(args: argparse.Namespace) -> int:
         raise ParameterError("--points", args.points, "", "an integer >= 2")
     case = load_case(args.case)
     out = _out_dir(args.out)
+    preload_plotting()
     rows = compute_table_rows(case, args.points, say)
     _start_outputs(out)
     files = write_table_outputs(out, case, rows, say)

@@ -21,6 +21,7 @@ from ._common import (
     _out_dir,
     _start_outputs,
     load_case,
+    preload_plotting,
     prepare_tables,
 )
 
@@ -237,6 +238,7 @@ def cmd_transient(args: argparse.Namespace) -> int:
         say(note)
     out = _out_dir(args.out)
     num = _numerics(args.cells)
+    preload_plotting()
     window = preset.window if (preset is not None and args.t_end is None and not args.kinematics) else None
     result = compute_transient(case, kin, t_end, num, say, method=args.method, dt_scale=args.dt_scale,
                                window=window, progress=not args.quiet)
