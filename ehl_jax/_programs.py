@@ -119,7 +119,7 @@ def exported(static_argnames=()):
             entry = _entry(treedef, specs, statics, key)
             if entry is None:  # not exportable: the jitted function
                 return jitted(*args, **kwargs)
-            run, out_tree = entry[0], entry[1]
+            exp, out_tree = entry
             runner = _COMPILED.get(key)
             if runner is not None:
                 try:
@@ -129,7 +129,7 @@ def exported(static_argnames=()):
                 else:
                     PREPARED_RUNS.append(key)
                     return jax.tree_util.tree_unflatten(out_tree, out)
-            return jax.tree_util.tree_unflatten(out_tree, run.call(*leaves))
+            return jax.tree_util.tree_unflatten(out_tree, exp.call(*leaves))
 
         def prepare(*args, **kwargs):
             """Start loading (or exporting) and compiling the program of a later call in a background thread;

@@ -127,6 +127,7 @@ SPEEDS_MIN = 32
 
 
 def _padded_length(n: int) -> int:
+    """The power of two ≥ max(n, SPEEDS_MIN) that a march of n speeds is padded to."""
     return max(SPEEDS_MIN, 1 << (n - 1).bit_length())
 
 
@@ -190,7 +191,7 @@ def _at_roots(case, tab, speeds, ys, ells, num: Numerics):
 def _at_roots_padded(case, tab, speeds, ys, ells, num):
     """:func:`_at_roots` padded (repeating the last speed and state) like the march."""
     n = speeds.shape[0]
-    m = max(SPEEDS_MIN, 1 << (n - 1).bit_length())
+    m = _padded_length(n)
     pad = lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], m - n, axis=0)]) if m > n else a  # noqa: E731
     out = _at_roots(case, tab, pad(speeds), pad(jnp.asarray(ys)), pad(jnp.asarray(ells)), num=num)
     return jax.tree_util.tree_map(lambda a: a[:n], out)
