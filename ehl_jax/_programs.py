@@ -152,7 +152,8 @@ def exported(static_argnames=()):
                 except Exception:  # noqa: BLE001 - the call itself loads or exports and reports
                     pass
 
-            th = threading.Thread(target=work, name=f"ehl_jax-prepare-{fn.__qualname__}", daemon=True)
+            # not a daemon: an exit (an error, Ctrl-C) waits for the compile instead of tearing XLA down under it
+            th = threading.Thread(target=work, name=f"ehl_jax-prepare-{fn.__qualname__}", daemon=False)
             _PENDING[key] = th
             th.start()
 
