@@ -62,8 +62,8 @@ class _Hermite(eqx.Module):
 
         Evaluated directly on the uniform grid (cell index by one division, the Hermite basis in t ∈ [0, 1]):
         about 20 operations per call, where ``interpax.interp1d`` traces all its derivative orders and
-        extrapolation branches (~190 jaxpr equations per call: its 113 calls were 58 % of the Stribeck march's
-        program). A program's size is what a process pays to trace, compile and load it (tests/test_tables.py
+        extrapolation branches (~190 jaxpr equations per call: its 113 calls would be 58 % of the Stribeck
+        march's program). A program's size is what a process pays to trace, compile and load it (tests/test_tables.py
         checks the two evaluations agree)."""
         x, f, fx = self.x, self.f, self.fx
         n = x.shape[0]
