@@ -99,17 +99,19 @@ def exported(static_argnames=()):
                             [(s.shape, str(s.dtype), s.weak_type) for s in specs]))
             return leaves, treedef, statics, specs, hashlib.sha256(key_src.encode()).hexdigest()[:24]
 
-        def _entry(treedef, specs, statics, key):
-            """(export, output tree) from memory, from a preparation in flight, from disk, or exported now."""
-            pending = _PENDING.pop(key, None)
-            if pending is not None:
-                pending.join()
-            entry = _MEMO.get(key) or _load(key)
-            if entry is None:
-                entry = _export(fn, treedef, specs, statics, key)
+        def _fetch(treedef, specs, statics, key):
+            """(export, output tree) from memory, from disk, or exported now; None where not exportable."""
+            entry = _MEMO.get(key) or _load(key) or _export(fn, treedef, specs, statics, key)
             if entry is not None:
                 _MEMO[key] = entry
             return entry
+
+        def _entry(treedef, specs, statics, key):
+            """:func:`_fetch`, after a preparation of the same program in flight has finished."""
+            pending = _PENDING.pop(key, None)
+            if pending is not None:
+                pending.join()
+            return _fetch(treedef, specs, statics, key)
 
         @functools.wraps(fn)
         def call(*args, **kwargs):
@@ -144,10 +146,9 @@ def exported(static_argnames=()):
 
             def work():
                 try:
-                    entry = _MEMO.get(key) or _load(key) or _export(fn, treedef, specs, statics, key)
+                    entry = _fetch(treedef, specs, statics, key)
                     if entry is None:
                         return
-                    _MEMO[key] = entry
                     _COMPILED[key] = jax.jit(entry[0].call).lower(*specs).compile()
                 except Exception:  # noqa: BLE001 - the call itself loads or exports and reports
                     pass
