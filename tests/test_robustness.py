@@ -147,15 +147,10 @@ def test_rigid_squeeze_after_sliding_follows_the_closed_form():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, raises=ej.ConvergenceError, reason=(
-    "issue 13, open: the nm-smooth film invasion on 320 cells passes or stalls on details far below the physics "
-    "(measured: finished through BDF2 from t = 0 with XLA's fusion emitters and the march with a progress callback; "
-    "stalled at t = 0.013-0.017 s with XLA:CPU's classic emitters; the 3 nm glass finishes or stalls with the "
-    "stall acceptance of Newton at 2 or 10 tol)"))
 def test_smooth_soft_cylinder_transient_from_rest_reaches_the_steady_film():
     """1 nm glass under the default cylinder, sinus 0.5 m/s at 1 Hz from the dry start, default grid: the film
-    front invades the closed contact within the first ~30 ms (Crank–Nicolson alone stalls there on 320 cells; the
-    run may go on with BDF2, the L-stable fallback, and says so). At the speed maximum (t = 1/4 period, dv/dt = 0)
+    front invades the closed contact within the first ~30 ms (if Crank–Nicolson cannot repair a step there, the
+    run goes on with BDF2, the L-stable fallback, and says so). At the speed maximum (t = 1/4 period, dv/dt = 0)
     the film is quasi-steady: μ and h_min equal the steady solution at 0.5 m/s; no load is left on the asperities."""
     import warnings
 
@@ -173,6 +168,64 @@ def test_smooth_soft_cylinder_transient_from_rest_reaches_the_steady_film():
     assert float(r.solid_load_ratio[-1]) < 1e-6
     assert float(r.mu[-1]) == pytest.approx(float(s.mu), rel=5e-3)
     assert float(r.min_gap[-1]) == pytest.approx(float(s.min_gap), rel=5e-3)
+
+
+def _closed_zone(h_rms, volume_floor):
+    """The dry state of the default cylinder on an h_rms surface (80 cells), its model and the closed cells."""
+    import jax.numpy as jnp
+
+    from ehl_jax.line_contact.grid import length_scale
+    from ehl_jax.solvers.transient._graph import _dry_state
+    from ehl_jax.solvers.transient._scheme import _model
+    from ehl_jax.tabulate import table_for
+
+    case = DEFAULT.replace(h_rms=h_rms)
+    tab = table_for(case)
+    num = ej.Numerics(n_cells=80, volume_floor=volume_floor)
+    ell = jnp.asarray(float(length_scale(case, 0.5)))
+    y, ok = _dry_state(case, tab, ell, num)
+    assert bool(ok)
+    model = _model(case, tab, ell, num)
+    gap = np.asarray(model.fields(y, friction=False)["gap"])
+    return model, y, gap < 1e-3 * h_rms
+
+
+@pytest.mark.parametrize("volume_floor, computable", [(1e-6, True), (0.0, False)])
+def test_reynolds_rows_of_a_closed_soft_contact_are_computable_to_the_tolerance(volume_floor, computable):
+    """Inside the closed zone of a 3 nm surface ū falls to 1e-40 m, and every term of a Reynolds row is of that
+    size. Measured against a film of ``volume_floor``·h_rms (the default 1e-6), a closed cell's row is computable:
+    noise of 1e-13 relative in ln π, far below any accuracy the state has, changes it by < tol/2. Without the
+    floor the row is a ratio of round-off-sized numbers and the same noise moves it by more than 100 tol — the
+    stalls of the film front invading a closed nm-smooth contact (issue 13)."""
+    import jax
+    import jax.numpy as jnp
+
+    from ehl_jax.line_contact.model import Transient
+
+    model, y, closed = _closed_zone(3e-9, volume_floor)
+    n = model.n
+    assert closed.sum() >= 10 and float(np.min(np.asarray(model.ct.gap_of(y[:n])))) < 1e-30
+    tr = Transient(gap_prev=model.ct.gap_of(y[:n]), out_prev=jnp.zeros(n), dt=jnp.asarray(1e-6),
+                   theta=jnp.asarray(1.0))
+    y = y.at[n : 2 * n].set(0.3)  # fluid trapped in the closed zone at 0.3 p_ref
+    r0 = np.asarray(model.residual(y, 0.05, tr)[n : 2 * n])
+    change = 0.0
+    for k in range(4):
+        noise = 1.0 + 1e-13 * jax.random.normal(jax.random.PRNGKey(k), (n,))
+        r = np.asarray(model.residual(y.at[:n].multiply(noise), 0.05, tr)[n : 2 * n])
+        change = max(change, float(np.max(np.abs(r - r0)[closed])))
+    tol = model.num.tol
+    assert (change < 0.5 * tol) if computable else (change > 100 * tol), change
+
+
+def test_the_volume_floor_leaves_a_film_unchanged():
+    """Where ū ≫ volume_floor·h_rms the floor changes a row by ≤ δh/ū relative (and the solution only at the ε²
+    level of the NCP smoothing): steady films with and without it agree to 1e-9."""
+    for v in (0.01, 1.0):
+        a = ej.steady(DEFAULT, v, numerics=ej.Numerics(n_cells=80))
+        b = ej.steady(DEFAULT, v, numerics=ej.Numerics(n_cells=80, volume_floor=0.0))
+        for k in ("mu", "min_gap", "solid_load_ratio"):
+            assert float(getattr(a, k)) == pytest.approx(float(getattr(b, k)), rel=1e-9, abs=1e-15), (v, k)
 
 
 # -- a property-based sample ----------------------------------------------------------------------------------------

@@ -24,7 +24,9 @@ class Numerics(eqx.Module):
     Couette flux — ``Upwind2()`` ("upwind2", second-order upwind, default), ``Upwind()`` ("upwind", first order) or
     ``Central()`` ("central", the seed's central differences); phi_floor: conductance floor, K = ū³φ_p + φ_floor h_rms³
     (a leak through a gap of φ_floor^⅓ h_rms), so that percolated (A/A0 ≥ ½) regions, where ū³φ_p = 0, stay well
-    posed (spec §16 item 2); complementarity: the :class:`~ehl_jax.line_contact.reynolds.Complementarity` (smoothed
+    posed (spec §16 item 2); volume_floor: the smallest film, in units of h_rms, against which a Reynolds row measures
+    its cell's volume balance (the row scale Q of :meth:`~ehl_jax.line_contact.model.Model.residual` uses
+    ū + volume_floor·h_rms: see the module docstring of :mod:`ehl_jax.line_contact.model`); complementarity: the :class:`~ehl_jax.line_contact.reynolds.Complementarity` (smoothed
     NCP function) of the cavitation condition — ``CHKS()`` ("chks", smoothed minimum, default) or
     ``FischerBurmeister()`` ("fb") — both solve p·R = ε², so they have the same solution; chks needs fewer Newton
     iterations where the cavitation front moves (see :mod:`ehl_jax.line_contact.reynolds`); fb_eps: the smoothing ε
@@ -51,6 +53,7 @@ class Numerics(eqx.Module):
     max_dlog: float = eqx.field(static=True, default=2.0)
     linear_solver: LinearSolver = eqx.field(static=True, default="elastic", converter=as_linear_solver)
     complementarity: Complementarity = eqx.field(static=True, default="chks", converter=as_complementarity)
+    volume_floor: float = eqx.field(static=True, default=1e-6)
 
     def __check_init__(self):
         from ..errors import ParameterError
@@ -60,8 +63,9 @@ class Numerics(eqx.Module):
         for name in ("domain", "stretch", "fb_eps", "tol", "max_dlog"):
             if not float(getattr(self, name)) > 0:
                 raise ParameterError(f"Numerics.{name}", getattr(self, name), "", "> 0")
-        if not float(self.phi_floor) >= 0:
-            raise ParameterError("Numerics.phi_floor", self.phi_floor, "", ">= 0")
+        for name in ("phi_floor", "volume_floor"):
+            if not float(getattr(self, name)) >= 0:
+                raise ParameterError(f"Numerics.{name}", getattr(self, name), "", ">= 0")
 
     def refined(self, factor: int = 2) -> "Numerics":
         import dataclasses

@@ -7,10 +7,19 @@ ln π is linear in ū) to hard contact (where ū(π) is smooth while p_cont(ū) 
 
 Scaled residuals (each dimensionless, tested in the max norm):
 * gap: (ū_i − ū_elastic,i)/h_rms;
-* Reynolds: φ(P_i, R_i) with R_i = (net outflow of cell i)/Q_i, Q_i = p_ref(G_{i−½} + G_{i+½}) + ½|v|ū_i, so R_i
-  is an equivalent pressure error in units of p_ref = 2w/(πℓ). φ is a smoothed NCP function (``Numerics.complementarity``:
+* Reynolds: φ(P_i, R_i) with R_i = (net outflow of cell i)/Q_i, Q_i = p_ref(G_{i−½} + G_{i+½}) + ½|v|ū*_i
+  (+ Δx ū*_i/Δt in a time step), ū* = ū + δ h_rms, so R_i is an equivalent pressure error in units of
+  p_ref = 2w/(πℓ), or a volume error relative to the cell's Couette flux and storage. φ is a smoothed NCP function (``Numerics.complementarity``:
   the smoothed minimum "chks", default, or Fischer–Burmeister "fb"): φ(a, b) = 0 ⇔ a ≥ 0, b ≥ 0, ab = ε²: p_fluid = 0 only where the
   film would otherwise lose fluid (diverging gap at the outlet), Reynolds/Swift–Stieber-type cavitation (spec §9.3);
+  δ = ``Numerics.volume_floor`` (1e-6): inside a closed soft contact ū falls to 1e-20…1e-60 m (A/A0 → 1) and every
+  term of the row is of that size; without the floor R_i there is a ratio of round-off-sized numbers, and the
+  smoothed minimum switches such cells between the flooded and the cavitated branch at random (a single cavitated
+  cell, gap 1e-32 m, inside a flooded closed zone). The film front invading such a contact then stalled Newton at
+  steps of 1e-9 s. With the floor a closed cell's volume balance is measured against a film of δ h_rms: its R_i is
+  small and it stays on the flooded branch unless its pressure falls to zero. Where ū ≫ δ h_rms the row is
+  unchanged (relative change ≤ δ h_rms/ū), and the solution of φ = 0 itself changes only at the ε² level of the
+  smoothing (P·R = ε²).
 * load: (∫p0 dx − w)/w.
 """
 
@@ -112,10 +121,11 @@ class Model(eqx.Module):
         y = jnp.concatenate([lp, P, lu[None]])
         F = self.fields(y, friction=False)
         out, G = self.outflow(F, v)
-        Q = self.p_ref * (G[:-1] + G[1:]) + 0.5 * jnp.abs(v) * F["gap"]
+        film = F["gap"] + self.num.volume_floor * self.ct.case.h_rms  # the volume scale (module docstring)
+        Q = self.p_ref * (G[:-1] + G[1:]) + 0.5 * jnp.abs(v) * film
         if tr is not None:
             out = self.grid.dx * (F["gap"] - tr.gap_prev) / tr.dt + tr.theta * out + (1.0 - tr.theta) * tr.out_prev
-            Q = Q + self.grid.dx * F["gap"] / tr.dt
+            Q = Q + self.grid.dx * film / tr.dt
         return self.num.complementarity(P, out / Q, self.num.fb_eps)
 
     def residual(self, y, v, tr: Transient | None = None):
