@@ -66,6 +66,41 @@ def test_a_failed_guess_is_retried_from_the_next_and_the_root_keeps_its_derivati
     assert not bool(st0.converged) and float(y0[0]) == 0.0 and int(st0.iterations) == 0
 
 
+def test_factors_of_an_earlier_solve_serve_chord_steps_and_leave_the_root_and_its_derivative():
+    """``factors=``: y³ + y = θ, from the root y1 at θ = 1 (a transient's last state). The factors of the Jacobian
+    at y1 give chord steps that contract at θ = 1.005, so no Jacobian is formed (0 iterations, the factors come
+    back unchanged) and the root is the plain solve's to the tolerance. Factors of a distant problem (the Jacobian
+    at y = 10) do not contract, the chord step is undone and Newton takes over; ``use_factors=False`` is the plain
+    solve. The root's derivative is the implicit one, 1/(3y² + 1), whichever factors served."""
+    from ehl_jax.solvers.newton import dense_lu
+
+    F = lambda y, th: y**3 + y - th  # noqa: E731
+    kw = dict(tol=1e-13, max_iter=50, max_dlog=2.0, n_log=0)
+    factor, _ = dense_lu()
+    y1, _ = newton_solve(F, jnp.array([0.5]), jnp.array([1.0]), **kw)
+    f_near = factor(jax.jacfwd(F)(y1, jnp.array([1.0])))
+    f_far = factor(jax.jacfwd(F)(jnp.array([10.0]), jnp.array([1.0])))
+
+    def lagged(th, f, use=True):
+        return newton_solve(F, y1, th, factors=f, use_factors=use, **kw)
+
+    th = jnp.array([1.005])
+    plain, st_p = newton_solve(F, y1, th, **kw)
+    y, st, f_out = jax.jit(lagged)(th, f_near)
+    assert bool(st.converged) and int(st.iterations) == 0 < int(st_p.iterations)
+    assert float(y[0]) == pytest.approx(float(plain[0]), abs=1e-13)
+    for a, b in zip(jax.tree_util.tree_leaves(f_out), jax.tree_util.tree_leaves(f_near)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    y2, st2, _ = lagged(th, f_far)
+    assert bool(st2.converged) and int(st2.iterations) > 0
+    assert float(y2[0]) == pytest.approx(float(plain[0]), abs=1e-13)
+    y3, st3, _ = lagged(th, f_near, False)
+    assert int(st3.iterations) == int(st_p.iterations) and float(y3[0]) == float(plain[0])
+    d = 1.0 / (3.0 * float(plain[0]) ** 2 + 1.0)
+    for f in (f_near, f_far):
+        assert float(jax.grad(lambda t, f=f: lagged(t, f)[0][0])(th)[0]) == pytest.approx(d, rel=1e-10)
+
+
 CASE = ej.Case.preset("default")
 
 

@@ -149,3 +149,18 @@ def test_ramp_nodes_are_found_inside_a_jit_trace():
     np.testing.assert_allclose(seen["bp"], [0.0, 0.5, 1.0])
     assert seen["end"] == pytest.approx(1.0)
     np.testing.assert_allclose(float(v), -0.025)
+
+
+def test_chord_steps_on_the_last_factors_form_fewer_jacobians_for_the_same_steps():
+    """On one given time grid both engines solve the same implicit steps; the compiled march starts each step with
+    chord steps on the last converged solve's factors and forms a Jacobian only where they stop contracting, the
+    Python engine forms one per Newton iteration. The answers agree to the Newton tolerance's level; the march
+    forms fewer Jacobians."""
+    grid = np.linspace(0.0, 0.05, 101)
+    gr = transient(DEFAULT, KIN, 0.05, numerics=NUM, time_grid=grid, error_check=False, engine="graph")
+    py = transient(DEFAULT, KIN, 0.05, numerics=NUM, time_grid=grid, error_check=False, engine="python")
+    np.testing.assert_array_equal(gr.t, py.t)
+    scale = float(np.max(np.abs(np.asarray(py.mu))))
+    assert np.max(np.abs(np.asarray(gr.mu) - np.asarray(py.mu))) < 1e-6 * scale
+    np.testing.assert_allclose(np.asarray(gr.min_gap), np.asarray(py.min_gap), rtol=1e-6)
+    assert int(np.sum(gr.iterations)) < 0.8 * int(np.sum(py.iterations)), (gr.iterations, py.iterations)

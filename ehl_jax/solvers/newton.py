@@ -6,7 +6,9 @@
   (up to 20 times) until Deuflhard's natural-monotonicity test holds, ‖J⁻¹F(y + t·dy)‖ ≤ (1 − t/4)‖dy‖ (the
   simplified correction with the same factors); failing that, a trial that lowers ‖F‖ (Armijo on ‖F‖) or that
   is converged is accepted. A trial step that yields a non-finite residual counts as a failed trial, never as a
-  result. After a full, contracting step, chord steps reuse the factors while they contract by ½.
+  result. After a full, contracting step, chord steps reuse the factors while they contract by ½. A sequence of
+  neighbouring problems (the time steps of a transient) may pass the last solve's factors in: chord steps with
+  them come first, and a Jacobian is formed only where they stop contracting.
 * Convergence: max-norm of the scaled residual ≤ tol, or ≤ STALL_FACTOR·tol at an iterate where the damped step
   stalls (no trial passes any test: the iterate cannot be improved in float64). Such floors occur at a film front
   invading a closed soft contact: the front cell's Reynolds row moves by 1e5 per unit of the ln π two cells
@@ -34,6 +36,8 @@ from .. import _config  # noqa: F401
 
 #: a stalled iterate is accepted if its residual is within this factor of the tolerance (see the module docstring)
 STALL_FACTOR = 10.0
+#: chord steps at most with the factors of an earlier solve (``newton_solve(..., factors=)``)
+LAGGED_CHORD = 6
 
 
 class NewtonStatus(NamedTuple):
@@ -96,7 +100,7 @@ def _at_root_jvp(primals, tangents, *, F, linsolve):
 
 def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_dlog: float, n_log: int,
                  chord: int = 4, linsolve: Callable | None = None, weights: Callable | None = None,
-                 retry_from=None):
+                 retry_from=None, factors=None, use_factors=None):
     """Solve F(y, args) = 0 from y0; the root is differentiable in ``args`` (any pytree; its inexact arrays) by
     the implicit function theorem. ``n_log``: the first n_log entries are logarithms (step-limited);
     ``linsolve(args)`` → ``(factor(y), solve(factors, b))`` for the linear systems J(y)·d = b (default: LU of
@@ -118,10 +122,20 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
 
     The program holds one copy of the residual and one linear solve per loop it appears in (the start, the damped
     trial — its first try is the loop's first pass, not a separate evaluation — and the chord steps).
+
+    ``factors`` (with the traced flag ``use_factors``): the factorisation of an earlier solve (of a neighbouring
+    problem: the last time step). Before any Jacobian is formed, chord steps with it are taken while each one
+    contracts by ½ (:data:`LAGGED_CHORD` at most; the first step must contract too, and must change no live ln π
+    by more than ``max_dlog``); a step that does not contract is undone, and Newton goes on from the last
+    contracting iterate. Returns ``(y, status, factors)``: the factors of the last Jacobian formed (``factors``
+    itself if none was). The root does not depend on the factors used on the way, except within the tolerance.
     """
 
     if linsolve is None:
         linsolve = _dense_linsolve(F)
+    lagged = factors is not None
+    if lagged and retry_from is not None:
+        raise ValueError("newton_solve: factors and retry_from cannot be combined")
     # the iteration sees no tangents (stop-gradient parameters): it is never differentiated or unrolled
     args_c = _stop(args)
     factor, lsolve = linsolve(args_c)
@@ -136,20 +150,50 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
         ok = jnp.all(jnp.isfinite(v))
         return jnp.where(ok, jnp.linalg.norm(v), jnp.inf)
 
-    def solve(y_init):
+    def big_log_change(y, dy):
+        """The largest change of a live ln π entry (far from contact ln π is a linear proxy of the gap)."""
+        if not n_log:
+            return jnp.asarray(0.0, y.dtype)
+        lg, dlg = y[:n_log], dy[:n_log]
+        live = (lg > -40.0) | (lg + dlg > -40.0)
+        return jnp.max(jnp.where(live, jnp.abs(dlg), 0.0))
+
+    def lagged_chord(y, r, f, use):
+        """Chord steps with the factors ``f`` of an earlier Jacobian while they contract by ½."""
+        d = lsolve(f, -r)
+        nd = finite_norm(d)
+        go = use & jnp.isfinite(nd) & (big_log_change(y, d) <= max_dlog) & (rnorm(y, r) > tol)
+
+        def c_(s):
+            yc, rc, d, nd, k, go = s
+            return go & (k < LAGGED_CHORD)
+
+        def b_(s):
+            yc, rc, d, nd, k, _ = s
+            yt = yc + d
+            rt = Fc(yt)
+            dn = lsolve(f, -rt)
+            ndn = finite_norm(dn)
+            fin = jnp.all(jnp.isfinite(rt))
+            done = fin & (rnorm(yt, rt) <= tol)
+            ok = fin & ((ndn <= 0.5 * nd) | done)
+            return (jnp.where(ok, yt, yc), jnp.where(ok, rt, rc), dn, ndn, k + 1, ok & ~done)
+
+        y, r, *_ = jax.lax.while_loop(c_, b_, (y, r, d, nd, jnp.asarray(0), go))
+        return y, r
+
+    def solve(y_init, f_init=None, use_init=None):
         def cond(c):
-            y, r, it, stalled = c
+            y, r, it, stalled = c[:4]
             return (rnorm(y, r) > tol) & (it < max_iter) & (~stalled)
 
         def body(c):
-            y, r, it, _ = c
+            y, r, it, _ = c[:4]
             lu = factor(y)
             dy = lsolve(lu, -r)
             dy = jnp.where(jnp.all(jnp.isfinite(dy)), dy, -r)  # singular Jacobian: fall back to a residual step
-            # limit the change of ln p only where p matters: far from contact ln π is a linear proxy of the gap
-            lg, dlg = y[:n_log], dy[:n_log]
-            live = (lg > -40.0) | (lg + dlg > -40.0)
-            big = jnp.max(jnp.where(live, jnp.abs(dlg), 0.0)) if n_log else jnp.asarray(0.0)
+            # limit the change of ln p only where p matters
+            big = big_log_change(y, dy)
             t0 = jnp.minimum(1.0, max_dlog / jnp.maximum(big, 1e-300))  # first trial damping
             ndy = jnp.linalg.norm(dy)
 
@@ -207,16 +251,24 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
             theta = nbar / jnp.maximum(ndy, 1e-300)  # Deuflhard's contraction estimate of the step just taken
             go = accept & (t == 1.0) & (theta < 0.5) & (chord > 0)
             y_new, r_new, *_ = jax.lax.while_loop(ch_cond, ch_body, (y_new, r_new, dbar, nbar, ndy, jnp.asarray(0), go))
-            return (y_new, r_new, it + 1, ~accept)
+            return (y_new, r_new, it + 1, ~accept) + ((lu,) if f_init is not None else ())
 
         r0 = Fc(y_init)
-        y, r, it, stalled = jax.lax.while_loop(cond, body, (y_init, r0, jnp.asarray(0), jnp.asarray(False)))
+        if f_init is not None:
+            y_init, r0 = lagged_chord(y_init, r0, f_init, use_init)
+        extra = (f_init,) if f_init is not None else ()
+        y, r, it, stalled, *f_out = jax.lax.while_loop(cond, body,
+                                                       (y_init, r0, jnp.asarray(0), jnp.asarray(False), *extra))
         rn = jnp.where(jnp.all(jnp.isfinite(r)), rnorm(y, r), jnp.inf)
         # a stalled iterate (no damped trial passes any test) cannot be improved in float64: within STALL_FACTOR of
         # the tolerance its residual is the round-off floor of an ill-conditioned row, and it is accepted
-        return y, NewtonStatus((rn <= tol) | (stalled & (rn <= STALL_FACTOR * tol)), it.astype(jnp.int32), rn)
+        st = NewtonStatus((rn <= tol) | (stalled & (rn <= STALL_FACTOR * tol)), it.astype(jnp.int32), rn)
+        return (y, st, f_out[0]) if f_init is not None else (y, st)
 
     y0 = jax.lax.stop_gradient(y0)
+    if lagged:
+        y, status, f_out = solve(y0, _stop(factors), jnp.asarray(use_factors, bool))
+        return _at_root(y, args, F=F, linsolve=linsolve), status, f_out
     if retry_from is None:
         y, status = solve(y0)
     else:

@@ -56,16 +56,19 @@ def _linsolve(args):
     return model.linear_solver(v, tr)
 
 
-def solve_state(model: Model, v, guess, tr: Transient | None = None, max_iter=None, retry_from=None):
+def solve_state(model: Model, v, guess, tr: Transient | None = None, max_iter=None, retry_from=None,
+                factors=None, use_factors=None):
     """Newton solve of the line-contact system at speed v (m/s), steady or (with ``tr``) one θ-method step;
     differentiable in the model's case, v and tr by the implicit function theorem. ``max_iter`` (may be traced)
-    overrides ``Numerics.max_iter``; ``retry_from``: a second guess, solved from where the first fails (see
-    :func:`~ehl_jax.solvers.newton.newton_solve`)."""
+    overrides ``Numerics.max_iter``; ``retry_from``: a second guess, solved from where the first fails;
+    ``factors``/``use_factors``: an earlier solve's factorisation for chord steps before the first Jacobian (then
+    the factors of the last Jacobian are returned too; see :func:`~ehl_jax.solvers.newton.newton_solve`)."""
     num = model.num
     return newton_solve(_residual, guess, (model, v, tr), tol=num.tol,
                         max_iter=num.max_iter if max_iter is None else max_iter,
                         max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve, weights=_weights,
-                        retry_from=None if retry_from is None else retry_from[None])
+                        retry_from=None if retry_from is None else retry_from[None], factors=factors,
+                        use_factors=use_factors)
 
 
 def _solve(model: Model, v, guess):

@@ -55,7 +55,7 @@ from ._grid import (
     REPAIR_SHRINK,
     STARTUP_STEPS,
 )
-from ._scheme import EXTRA_SCALARS, _model, _point_values, _residual_norms, _step_solve
+from ._scheme import EXTRA_SCALARS, _model, _point_values, _residual_norms, _step_solve, step_factors_like
 
 #: status codes of a compiled run
 RUNNING, DONE, FAILED, FULL = 0, 1, 2, 3
@@ -110,7 +110,8 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
     restarts the scheme). ``progress`` (static): report the time of every accepted step to :data:`PROGRESS` through a
     host callback (for a bar inside ``jax.jit``; a program with a host callback is neither exported nor written to the
     persistent compilation cache, so runs outside ``jax.jit`` leave it out and update their bar between calls).
-    ``resume`` (:data:`RESUME_KEYS`, float64 scalars; :func:`start` or :func:`resume_of`) is
+    ``resume`` (:data:`RESUME_KEYS`, float64 scalars, and ``lu``, the factors of the last Jacobian; :func:`start`
+    or :func:`resume_of`) is
     the step control's state at t0: a run longer than ``max_steps`` accepted steps is a sequence of calls, each
     starting where the last one stopped with status FULL (one compile serves every length of run). With s = dt_max = growth = inf and adapt = 0 every step is a step between given nodes."""
     model = _model(case, tab, ell, num)
@@ -130,7 +131,7 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         t=R["t"], j=R["j"].astype(jnp.int32), k=jnp.zeros((), jnp.int32), dt_try=R["dt_try"],
         dt_prev=R["dt_prev"], t_bp=R["t_bp"], startup=R["startup"].astype(jnp.int32), restart=R["restart"] > 0.5,
         at_jump=R["at_jump"] > 0.5, streak=R["streak"].astype(jnp.int32), fail_ref=R["fail_ref"],
-        plain=R["plain"] > 0.5, bdf2=R["bdf2"], t_switch=R["t_switch"],
+        plain=R["plain"] > 0.5, bdf2=R["bdf2"], t_switch=R["t_switch"], lu=R["lu"], has_lu=R["has_lu"],
         status=jnp.asarray(RUNNING, jnp.int32),
         y=y0, g=g0, gp=gp0, o=o0, yp=yp0,
         mu_prev=R["mu_prev"], lg_prev=R["lg_prev"], mu_ref=R["mu_ref"],
@@ -171,7 +172,9 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
                         jnp.minimum(dt / jnp.where(S["dt_prev"] > 0, S["dt_prev"], 1.0), 2.0))
         y, g, gp, o, yp = S["y"], S["g"], S["gp"], S["o"], S["yp"]
         tr = Transient(gap_prev=c1 * g + c2 * gp, out_prev=o, dt=dt_eff, theta=th)
-        y1, st = _step_solve(model, v1, tr, y + wex * (y - yp))
+        # chord steps with the last converged solve's factors first (a fresh Jacobian only where they stop
+        # contracting); a failed solve leaves no factors to reuse
+        y1, st, lu1 = _step_solve(model, v1, tr, y + wex * (y - yp), S["lu"], S["has_lu"] > 0.5)
         ok = st[0] > 0.5
         again = (~ok) & (wex > 0.0)  # retry this very step from the last state before shrinking it
         sc, g1, o1 = _point_values(model, y1, v1)
@@ -219,6 +222,8 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         new["restart"] = jnp.where(accept, code >= 1, jnp.where(failed, True, S["restart"]))
         new["plain"] = again
         new["at_jump"] = jnp.where(accept, code == 2, S["at_jump"])
+        new["lu"] = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), lu1, S["lu"])
+        new["has_lu"] = ok.astype(f64)
         new["mu_prev"] = sel(mu, S["mu_prev"])
         new["lg_prev"] = sel(lg, S["lg_prev"])
         new["mu_ref"] = sel(ref, S["mu_ref"])
@@ -341,23 +346,45 @@ def march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max
 
 
 RESUME_KEYS = ("t", "j", "dt_try", "dt_prev", "t_bp", "startup", "restart", "at_jump", "streak", "fail_ref",
-               "plain", "bdf2", "t_switch", "mu_prev", "lg_prev", "mu_ref")
+               "plain", "bdf2", "t_switch", "mu_prev", "lg_prev", "mu_ref", "has_lu")
+
+#: zeros shaped as the step factorisation, per (numerics, state length): the march's "no factors yet"
+_NO_FACTORS: dict = {}
 
 
-def start(ctrl, sc0, codes) -> dict:
-    """The step control's state at the start of a run (t0 = ctrl["t0"], the first node done)."""
+def no_factors(case, tab, ell, y0, g0, o0, num):
+    """Zeros shaped as a step's factorisation (``resume["lu"]`` before the first Jacobian of a run; by
+    ``jax.eval_shape``, once per numerics and state length)."""
+    key = (num, y0.shape)
+    if key not in _NO_FACTORS:
+        def shapes(case, tab, ell, y0, g0, o0):
+            model = _model(case, tab, ell, num)
+            tr = Transient(gap_prev=g0, out_prev=o0, dt=jnp.ones((), y0.dtype), theta=jnp.ones((), y0.dtype))
+            return step_factors_like(model, y0, jnp.zeros((), y0.dtype), tr)
+
+        _NO_FACTORS[key] = jax.eval_shape(shapes, case, tab, ell, y0, g0, o0)
+    return jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), _NO_FACTORS[key])
+
+
+def start(ctrl, sc0, codes, lu0) -> dict:
+    """The step control's state at the start of a run (t0 = ctrl["t0"], the first node done); ``lu0``:
+    :func:`no_factors` of the run."""
     f = lambda x: jax.lax.stop_gradient(jnp.asarray(x, jnp.float64))  # noqa: E731
     return dict(t=f(ctrl["t0"]), j=f(1.0), dt_try=f(jnp.inf), dt_prev=f(ctrl["dt_prev"]), t_bp=f(ctrl["t0"]),
                 startup=f(ctrl["startup"]), restart=f(ctrl["restart"]), at_jump=f(float(codes[0] % 4 == 2)),
                 streak=f(0.0), fail_ref=f(0.0), plain=f(0.0), bdf2=f(ctrl["bdf2"]), t_switch=f(jnp.nan),
                 mu_prev=f(sc0["mu"]),
                 lg_prev=f(jnp.log(jnp.maximum(sc0["min_gap"], ctrl["gap_floor"]))),
-                mu_ref=f(jnp.maximum(jnp.abs(sc0["mu"]), ctrl["mu_ref"])))
+                mu_ref=f(jnp.maximum(jnp.abs(sc0["mu"]), ctrl["mu_ref"])), has_lu=f(0.0),
+                lu=jax.lax.stop_gradient(lu0))
 
 
 def resume_of(S) -> dict:
-    """The step control's state where a call stopped (status FULL), to resume from."""
-    return {k: jax.lax.stop_gradient(jnp.asarray(S[k], jnp.float64)) for k in RESUME_KEYS}
+    """The step control's state where a call stopped (status FULL), to resume from (with the factors of its last
+    Jacobian, so that where a call ends does not change the steps)."""
+    R = {k: jax.lax.stop_gradient(jnp.asarray(S[k], jnp.float64)) for k in RESUME_KEYS}
+    R["lu"] = jax.lax.stop_gradient(S["lu"])
+    return R
 
 
 #: node arrays have at least this many entries (given time grids of up to this many nodes share one compile)

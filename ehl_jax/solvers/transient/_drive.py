@@ -176,8 +176,10 @@ def _linsolve(args):
     return linear_solver(model, v, tr)
 
 
-def solve_step(model: Model, v_drive, guess, tr: Transient):
-    """Newton solve of one driven step (film + drive), differentiable by the implicit function theorem."""
+def solve_step(model: Model, v_drive, guess, tr: Transient, factors=None, use_factors=None):
+    """Newton solve of one driven step (film + drive), differentiable by the implicit function theorem;
+    ``factors``: as in :func:`~ehl_jax.solvers.steady.solve_state`."""
     num = model.num
     return newton_solve(_residual_args, guess, (model, v_drive, tr), tol=num.tol, max_iter=num.max_iter,
-                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve, weights=_weights)
+                        max_dlog=num.max_dlog, n_log=num.n_cells, linsolve=_linsolve, weights=_weights,
+                        factors=factors, use_factors=use_factors)

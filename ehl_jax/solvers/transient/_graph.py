@@ -28,6 +28,7 @@ from ._compiled import (
     SC_KEYS,
     _startup,
     march,
+    no_factors,
     pad_nodes,
     pow2_at_least,
     resume_of,
@@ -194,7 +195,8 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     per_call = PROGRESS_STEPS if (bar is not None and not traced) else size
     ctrl["limit"] = jnp.asarray(float(min(limit, size, per_call)), jnp.float64)
     ctrl["k_run"] = jnp.zeros((), jnp.float64)
-    carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p)
+    lu0 = no_factors(case, tab, ell, y0, g0, o0, num)
+    carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p, lu0)
     kin_g = canonical(kin)  # one compiled program for every kinematics of the canonical form
     nodes_j, codes_j = jnp.asarray(nodes_p), jnp.asarray(codes_p)
     parts, total, stopped = [], 0, None
@@ -370,7 +372,8 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
              limit=float(size))
     w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}
     S2 = march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jnp.asarray(nodes_w),
-               jnp.asarray(codes_w), w, start(w, sc_a, codes_w), num, size)
+               jnp.asarray(codes_w), w, start(w, sc_a, codes_w, no_factors(case, tab, ell, ya, ga, oa, num)), num,
+               size)
     S2 = jax.device_get(S2)
     if int(S2["status"]) != DONE:
         return None

@@ -33,15 +33,24 @@ def _model(case, tab, ell, num) -> Model:
     return Model(ct=CaseTables(tab, case), grid=grid, M=influence_matrix(grid), num=num)
 
 
-def _step_solve(model, v, tr, guess):
+def _step_solve(model, v, tr, guess, factors=None, use_factors=None):
     """One implicit step: y* with F(y*; model, v, tr) = 0, and the status as floats [converged, iterations,
     residual]. Differentiated implicitly (:func:`ehl_jax.solvers.newton.newton_solve`: the tangent system is
-    solved with the same Schur factorisation as the Newton steps; reverse mode transposes it)."""
-    if _drive.is_driven(model, guess):  # v is the drive's speed; the sliding speed is a state
-        y, st = _drive.solve_step(model, v, jax.lax.stop_gradient(guess), tr)
-    else:
-        y, st = solve_state(model, v, jax.lax.stop_gradient(guess), tr)
-    return y, jnp.stack([st.converged.astype(y.dtype), st.iterations.astype(y.dtype), st.residual])
+    solved with the same Schur factorisation as the Newton steps; reverse mode transposes it). With ``factors``
+    (an earlier step's factorisation, used where ``use_factors``): chord steps with them first, and the factors
+    of the step's last Jacobian are returned as well."""
+    solve = _drive.solve_step if _drive.is_driven(model, guess) else solve_state  # driven: v is the drive's speed
+    out = solve(model, v, jax.lax.stop_gradient(guess), tr, factors=factors, use_factors=use_factors)
+    y, st = out[:2]
+    st = jnp.stack([st.converged.astype(y.dtype), st.iterations.astype(y.dtype), st.residual])
+    return (y, st) if factors is None else (y, st, out[2])
+
+
+def step_factors_like(model, y, v, tr):
+    """Zeros shaped as the step's factorisation (the march's carry before its first Jacobian)."""
+    factor, _ = _step_linear_solver(model, y, v, tr)
+    shapes = jax.eval_shape(factor, y)
+    return jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), shapes)
 
 
 def _step_residual(model, y, v, tr):
