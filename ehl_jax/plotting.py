@@ -34,8 +34,10 @@ def _positive(a) -> np.ndarray:
 def _save(fig, path) -> Path:
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower() or "png"
+    # every figure is laid out (tight_layout) before it is saved: a tight bounding box would draw it a second
+    # time (0.3-0.5 s of the tables command's ~1 s figure)
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt, dpi=150, bbox_inches="tight")
+        fig.savefig(tmp, format=fmt, dpi=150)
     return path
 
 
@@ -332,6 +334,7 @@ def plot_psd(psd, path, fit=None, title: str | None = None):
     ax.set_title(title or f"h_rms = {psd.h_rms:.3g} m, rms slope {psd.rms_slope:.3g}")
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=8)
+    fig.tight_layout()
     return _save(fig, path)
 
 
