@@ -13,7 +13,9 @@
   stalls (no trial passes any test: the iterate cannot be improved in float64). Such floors occur at a film front
   invading a closed soft contact: the front cell's Reynolds row moves by 1e5 per unit of the ln π two cells
   upstream (the second-order upwind face's limiter), which Newton knows to ~1e-14, so the row's floor is ~1e-9
-  (measured: 1.3e-9 against tol = 1e-9, a 6.6 nm seed-spectrum cylinder at t = 0.017 s). The returned status
+  (measured: 1.3e-9 against tol = 1e-9, a 6.6 nm seed-spectrum cylinder at t = 0.017 s, with the Reynolds rows
+  scaled without ``Numerics.volume_floor``; with it, that run and the 1 nm and 3 nm glass invasions finish with
+  STALL_FACTOR = 1 too, so the acceptance is a safeguard). The returned status
   says whether it converged, in how many iterations, and the final residual, so the caller can retry or report;
   the root itself is never NaN-poisoned silently (a failed solve returns its last finite iterate with
   ``converged = False``).
