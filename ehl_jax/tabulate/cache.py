@@ -68,13 +68,14 @@ def load_tables(key: str):
         import pickle
 
         import jax
-        import jax.numpy as jnp
 
         with open(path, "rb") as fh:
             stored_key, tab = pickle.load(fh)
         if stored_key != (key, _interp_fingerprint()):
             return None
-        return jax.tree_util.tree_map(jnp.asarray, tab)
+        # device_put, not jnp.asarray: the latter compiles a small program per array shape (~30 ms each in a
+        # fresh process); the leaves are float64 numpy arrays either way
+        return jax.tree_util.tree_map(jax.device_put, tab)
     except Exception:  # noqa: BLE001 - a broken cache file is simply rebuilt
         return None
 

@@ -352,26 +352,39 @@ RESUME_KEYS = ("t", "j", "dt_try", "dt_prev", "t_bp", "startup", "restart", "at_
 _NO_FACTORS: dict = {}
 
 
+def _factor_zeros_impl(case, tab, ell, y0, g0, o0, num):
+    model = _model(case, tab, ell, num)
+    tr = Transient(gap_prev=g0, out_prev=o0, dt=jnp.ones((), y0.dtype), theta=jnp.ones((), y0.dtype))
+    return step_factors_like(model, y0, jnp.zeros((), y0.dtype), tr)
+
+
+#: the zeros as a program of its own: a fresh process loads it instead of tracing the factorisation for its shapes
+_factor_zeros = exported(static_argnames=("num",))(_factor_zeros_impl)
+
+
 def no_factors(case, tab, ell, y0, g0, o0, num):
-    """Zeros shaped as a step's factorisation (``resume["lu"]`` before the first Jacobian of a run; by
-    ``jax.eval_shape``, once per numerics and state length)."""
+    """Zeros shaped as a step's factorisation (``resume["lu"]`` before the first Jacobian of a run): an exported
+    program for concrete arguments, else by ``jax.eval_shape`` (once per numerics and state length)."""
+    args = (case, tab, ell, y0, g0, o0)
+    if _programs.enabled() and not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
+        return _factor_zeros(*args, num=num)
     key = (num, y0.shape)
     if key not in _NO_FACTORS:
-        def shapes(case, tab, ell, y0, g0, o0):
-            model = _model(case, tab, ell, num)
-            tr = Transient(gap_prev=g0, out_prev=o0, dt=jnp.ones((), y0.dtype), theta=jnp.ones((), y0.dtype))
-            return step_factors_like(model, y0, jnp.zeros((), y0.dtype), tr)
-
-        _NO_FACTORS[key] = jax.eval_shape(shapes, case, tab, ell, y0, g0, o0)
+        _NO_FACTORS[key] = jax.eval_shape(partial(_factor_zeros_impl, num=num), *args)
     return jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), _NO_FACTORS[key])
 
 
 def start(ctrl, sc0, codes, lu0) -> dict:
     """The step control's state at the start of a run (t0 = ctrl["t0"], the first node done); ``lu0``:
-    :func:`no_factors` of the run."""
+    :func:`no_factors` of the run. (One small program: eagerly, each scalar operation compiles or loads its own.)"""
+    return _start(ctrl, sc0, float(codes[0] % 4 == 2), lu0)
+
+
+@jax.jit
+def _start(ctrl, sc0, at_jump, lu0) -> dict:
     f = lambda x: jax.lax.stop_gradient(jnp.asarray(x, jnp.float64))  # noqa: E731
     return dict(t=f(ctrl["t0"]), j=f(1.0), dt_try=f(jnp.inf), dt_prev=f(ctrl["dt_prev"]), t_bp=f(ctrl["t0"]),
-                startup=f(ctrl["startup"]), restart=f(ctrl["restart"]), at_jump=f(float(codes[0] % 4 == 2)),
+                startup=f(ctrl["startup"]), restart=f(ctrl["restart"]), at_jump=f(at_jump),
                 streak=f(0.0), fail_ref=f(0.0), plain=f(0.0), bdf2=f(ctrl["bdf2"]), t_switch=f(jnp.nan),
                 mu_prev=f(sc0["mu"]),
                 lg_prev=f(jnp.log(jnp.maximum(sc0["min_gap"], ctrl["gap_floor"]))),

@@ -7,7 +7,6 @@ import math
 import sys
 import time as _time
 import warnings
-from functools import partial
 
 import equinox as eqx
 import jax
@@ -15,6 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ... import _config  # noqa: F401
+from ..._programs import exported
 from ...errors import ConvergenceError, ConvergenceWarning, ParameterError
 from ...friction import FIELDS
 from ...kinematics import canonical
@@ -67,10 +67,11 @@ from ._start import (
 MAX_STEPS_TRACED = 4096
 
 
-@partial(jax.jit, static_argnames=("num",))
+@exported(static_argnames=("num",))
 def _dry_state(case, tab, ell, num):
     """The dry steady state (v = 0, all load on the asperities): one implicit step of 'infinite' length from the
-    rough-Hertz guess; (y, converged). (Its own small program: the Python driver's chunk is not compiled for it.)"""
+    rough-Hertz guess; (y, converged). (Its own small program: the Python driver's chunk is not compiled for it;
+    exported, so a fresh process does not trace its Newton solve.)"""
     from ...line_contact.model import Transient
     from ._grid import DT_DRY
     from ._scheme import _model
@@ -81,6 +82,14 @@ def _dry_state(case, tab, ell, num):
     tr = Transient(gap_prev=g, out_prev=jnp.zeros(num.n_cells), dt=_f64(DT_DRY), theta=_f64(1.0))
     y, st = _step_solve(model, _f64(0.0), tr, guess)
     return y, st[0] > 0.5
+
+
+@jax.jit
+def _first_step(case, vmax, min_gap):
+    """dt0 = C_START·τ_sq of the thinner of the fast film (at the run's largest speed vmax, m/s) and the initial
+    minimum gap (m): one small program (eagerly, each scalar operation compiles or loads one of its own)."""
+    h_fast = film_estimate(case, vmax)
+    return C_START * jnp.minimum(squeeze_time_traced(case, h_fast), squeeze_time_traced(case, min_gap))
 
 
 def _v0(kin) -> float:
@@ -166,8 +175,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     size = SEGMENT if not traced else (pow2_at_least(max_steps) if max_steps is not None else MAX_STEPS_TRACED)
     limit = int(max_steps) if max_steps is not None else (2**62 if not traced else size)
 
-    h_fast = film_estimate(case, vmax)
-    dt0 = C_START * jnp.minimum(squeeze_time_traced(case, h_fast), squeeze_time_traced(case, sc0["min_gap"]))
+    dt0 = _first_step(case, _f64(vmax), sc0["min_gap"])
     given = grid_in is not None
     ctrl = dict(
         t0=0.0, v0=v0, t_end=t_end, dt0=dt0,
@@ -198,7 +206,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     lu0 = no_factors(case, tab, ell, y0, g0, o0, num)
     carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p, lu0)
     kin_g = canonical(kin)  # one compiled program for every kinematics of the canonical form
-    nodes_j, codes_j = jnp.asarray(nodes_p), jnp.asarray(codes_p)
+    nodes_j, codes_j = jax.device_put(nodes_p), jax.device_put(codes_p)  # (jnp.asarray compiles a copy program)
     parts, total, stopped = [], 0, None
     t_init = _time.perf_counter()
     try:
@@ -335,7 +343,8 @@ def _result(parts, case, tab, ell, num, kin, method, snaps, store_states, traced
         else:
             t_np = _np(T)
             idx = [int(np.argmin(np.abs(t_np - s))) for s in snaps]
-            flds = [_point(case, tab, ell, jnp.asarray(Y[k]), _f64(float(_np(V[k]))), num)[3] for k in idx]
+            flds = [_point(case, tab, ell, jax.device_put(np.asarray(Y[k])), _f64(float(_np(V[k]))), num)[3]
+                    for k in idx]
             snap = {"t": t_np[idx]}
             snap.update({k: jnp.stack([f[k] for f in flds]) for k in FIELDS if k != "x"})
             snap["x"] = flds[0]["x"]
@@ -356,7 +365,7 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
     t, mu, v = result.t, np.asarray(result.mu), result.speed
     a, b = error_window(t, mu, v)
     p = max(a - 1, 0)
-    ya, yp = jnp.asarray(result.states[a]), jnp.asarray(result.states[p])
+    ya, yp = jax.device_put(np.asarray(result.states[a])), jax.device_put(np.asarray(result.states[p]))
     _, ga, oa, _ = _point(case, tab, ell, ya, _f64(float(v[a])), num)
     _, gp, _, _ = _point(case, tab, ell, yp, _f64(float(v[p])), num)
     fine_t = refine_grid(t[a : b + 1], 2)
@@ -371,8 +380,8 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
              dt_prev=float(t[a] - t[a - 1]) if a > 0 else 0.0, startup=0.0, restart=1.0 if a == 0 else 0.0,
              limit=float(size))
     w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}
-    S2 = march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jnp.asarray(nodes_w),
-               jnp.asarray(codes_w), w, start(w, sc_a, codes_w, no_factors(case, tab, ell, ya, ga, oa, num)), num,
+    S2 = march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jax.device_put(nodes_w),
+               jax.device_put(codes_w), w, start(w, sc_a, codes_w, no_factors(case, tab, ell, ya, ga, oa, num)), num,
                size)
     S2 = jax.device_get(S2)
     if int(S2["status"]) != DONE:
