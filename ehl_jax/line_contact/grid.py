@@ -24,10 +24,10 @@ class Numerics(eqx.Module):
     Couette flux — ``Upwind2()`` ("upwind2", second-order upwind, default), ``Upwind()`` ("upwind", first order) or
     ``Central()`` ("central", the seed's central differences); phi_floor: conductance floor, K = ū³φ_p + φ_floor h_rms³
     (a leak through a gap of φ_floor^⅓ h_rms), so that percolated (A/A0 ≥ ½) regions, where ū³φ_p = 0, stay well
-    posed (spec §16 item 2); volume_floor: the smallest film, in units of h_rms, against which a Reynolds row measures
-    its cell's volume balance (the row scale Q of :meth:`~ehl_jax.line_contact.model.Model.residual` uses
-    ū + volume_floor·h_rms: see the module docstring of :mod:`ehl_jax.line_contact.model`); complementarity: the :class:`~ehl_jax.line_contact.reynolds.Complementarity` (smoothed
-    NCP function) of the cavitation condition — ``CHKS()`` ("chks", smoothed minimum, default) or
+    posed (spec §16 item 2); volume_floor: the smallest film, in units of h_rms, against which a Reynolds row
+    measures its cell's volume balance (the row scale Q of :meth:`~ehl_jax.line_contact.model.Model.residual`
+    uses ū + volume_floor·h_rms; see :mod:`ehl_jax.line_contact.model`); complementarity: the
+    :class:`~ehl_jax.line_contact.reynolds.Complementarity` (smoothed NCP function) of the cavitation condition — ``CHKS()`` ("chks", smoothed minimum, default) or
     ``FischerBurmeister()`` ("fb") — both solve p·R = ε², so they have the same solution; chks needs fewer Newton
     iterations where the cavitation front moves (see :mod:`ehl_jax.line_contact.reynolds`); fb_eps: the smoothing ε
     of either; tol: max-norm tolerance on every scaled residual; max_iter: Newton iterations; max_dlog: largest

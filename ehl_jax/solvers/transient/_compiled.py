@@ -363,10 +363,10 @@ _factor_zeros = exported(static_argnames=("num",))(_factor_zeros_impl)
 
 
 def no_factors(case, tab, ell, y0, g0, o0, num):
-    """Zeros shaped as a step's factorisation (``resume["lu"]`` before the first Jacobian of a run): an exported
+    """Zeros shaped as a step's factorisation (``resume["lu"]`` before the first Jacobian of a run): the exported
     program for concrete arguments, else by ``jax.eval_shape`` (once per numerics and state length)."""
     args = (case, tab, ell, y0, g0, o0)
-    if _programs.enabled() and not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
+    if not any(isinstance(x, jax.core.Tracer) for x in jax.tree_util.tree_leaves(args)):
         return _factor_zeros(*args, num=num)
     key = (num, y0.shape)
     if key not in _NO_FACTORS:
