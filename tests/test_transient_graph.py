@@ -164,3 +164,39 @@ def test_chord_steps_on_the_last_factors_form_fewer_jacobians_for_the_same_steps
     assert np.max(np.abs(np.asarray(gr.mu) - np.asarray(py.mu))) < 1e-6 * scale
     np.testing.assert_allclose(np.asarray(gr.min_gap), np.asarray(py.min_gap), rtol=1e-6)
     assert int(np.sum(gr.iterations)) < 0.8 * int(np.sum(py.iterations)), (gr.iterations, py.iterations)
+
+
+def _equations(jaxpr):
+    """The equations of a jaxpr with those of every jaxpr nested in it (scan, while, cond, pjit bodies)."""
+    from jax.extend.core import ClosedJaxpr, Jaxpr
+
+    for eqn in jaxpr.eqns:
+        yield eqn
+        for v in eqn.params.values():
+            for sub in v if isinstance(v, (tuple, list)) else (v,):
+                if isinstance(sub, ClosedJaxpr):
+                    sub = sub.jaxpr
+                if isinstance(sub, Jaxpr):
+                    yield from _equations(sub)
+
+
+def test_the_adjoint_factorises_one_jacobian_per_step_and_inverts_the_kernel_once():
+    """The backward pass of the compiled march, traced (``jax.make_jaxpr`` of ``jax.grad``): inside its loop over
+    steps there is one LU, the step's Jacobian; the kernel inverse of the "elastic" solver is computed once outside
+    the loop (inside, XLA would redo it at every step: it is not hoisted out of the loop's conditional)."""
+    tab = ej.tables(DEFAULT)
+
+    def f(tau):
+        return jnp.mean(transient(DEFAULT.replace(tau_contact=tau), KIN, 0.05, numerics=ej.Numerics(n_cells=24),
+                                  tables=tab, progress=False, error_check=False, max_steps=64).mu)
+
+    jaxpr = jax.make_jaxpr(jax.grad(f))(1e6).jaxpr
+    adjoint = [e for e in _equations(jaxpr) if e.primitive.name in ("pjit", "jit")
+               and e.params.get("name") == "_chunk_adjoint"]
+    assert len(adjoint) == 1
+    inner = adjoint[0].params["jaxpr"].jaxpr
+    loops = [e for e in inner.eqns if e.primitive.name in ("scan", "while")]
+    assert len(loops) == 1
+    in_loop = sum(e.primitive.name == "lu" for e in _equations(loops[0].params["jaxpr"].jaxpr))
+    outside = sum(e.primitive.name == "lu" for e in _equations(inner)) - in_loop
+    assert (in_loop, outside) == (1, 1), (in_loop, outside)

@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ... import _config  # noqa: F401
+from ...line_contact.elasticity import unit_elastic_operators
 from ...line_contact.model import Transient
 from ._scheme import _chunk, _model, _point_values, _step_linear_solver, _step_residual
 
@@ -56,6 +57,8 @@ def _chunk_adjoint(case, tab, ell, carry, xs, ys, st, gs, os_, c_carry, c_ys, c_
     ran = jnp.cumprod((st[:, 0] > 0.5) & (xs["active"] > 0.5)) > 0
     del y_in
     case_zero = jax.tree_util.tree_map(jnp.zeros_like, case)
+    # the kernel inverse once, outside the loop: XLA does not hoist it out of the conditional step below
+    ops = unit_elastic_operators(num) if num.linear_solver.kernel_inverse else None
 
     def tr_of(x, g, gp, o):
         return Transient(gap_prev=x["c1"] * g + x["c2"] * gp, out_prev=o, dt=x["dt_eff"], theta=x["theta"])
@@ -66,21 +69,21 @@ def _chunk_adjoint(case, tab, ell, carry, xs, ys, st, gs, os_, c_carry, c_ys, c_
         v = x["v"]
 
         def post(cs, y):
-            m = _model(cs, tab, ell, num)
+            m = _model(cs, tab, ell, num, ops)
             sc, g1, o1 = _point_values(m, y, v)
             return sc, g1, o1
 
         _, vjp_post = jax.vjp(post, case, y1)
         case_p, y_p = vjp_post((csc, cg + cg_o, co + co_o))
         ybar = cy + cy_o + y_p
-        model = _model(case, tab, ell, num)
+        model = _model(case, tab, ell, num, ops)
         tr = tr_of(x, g, gp, o)
         factor, solve = _step_linear_solver(model, y1, v, tr)
         f = factor(y1)
         (lam,) = jax.linear_transpose(lambda b: solve(f, b), ybar)(ybar)  # λ = J⁻ᵀȳ, the Newton factorisation
 
         def F(cs, g_, gp_, o_):
-            return _step_residual(_model(cs, tab, ell, num), y1, v, tr_of(x, g_, gp_, o_))
+            return _step_residual(_model(cs, tab, ell, num, ops), y1, v, tr_of(x, g_, gp_, o_))
 
         _, vjp_F = jax.vjp(F, case, g, gp, o)
         case_F, gb, gpb, ob = vjp_F(-lam)

@@ -286,12 +286,28 @@ def _march_fwd(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num
 
 
 def _march_bwd(num, max_steps, progress, resid, cot):
+    """The discrete adjoint over the accepted steps, with its bookkeeping, as one program (:func:`_cotangents`)."""
     case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, S = resid
-    M, k = max_steps, S["k"]
     sym = jax.custom_derivatives.SymbolicZero
+    cot = jax.tree_util.tree_map(lambda x: None if type(x) is sym else x, cot, is_leaf=lambda x: type(x) is sym)
+    rest = (tab, ell, kin, nodes, codes, ctrl, resume)
+    case_bar, carry_bar, sc0_bar, rest_bar = _cotangents(case, tab, ell, carry0, sc0, S, cot, rest, num=num,
+                                                         max_steps=max_steps)
+
+    def float0(x, bar):
+        return np.zeros(np.shape(x), dtype=jax.dtypes.float0) if bar is None else bar
+
+    tab_b, ell_b, kin_b, nodes_b, codes_b, ctrl_b, resume_b = (
+        jax.tree_util.tree_map(float0, r, b) for r, b in zip(rest, rest_bar))
+    return case_bar, tab_b, ell_b, carry_bar, sc0_bar, kin_b, nodes_b, codes_b, ctrl_b, resume_b
+
+
+@partial(jax.jit, static_argnames=("num", "max_steps"))
+def _cotangents(case, tab, ell, carry0, sc0, S, cot, rest, *, num, max_steps):
+    M, k = max_steps, S["k"]
 
     def dense(x, like):
-        return jnp.zeros_like(like) if type(x) is sym or x is None else x
+        return jnp.zeros_like(like) if x is None else x
 
     def fold(cb):
         """Entries past the last step repeat it: their cotangents belong to entry k."""
@@ -316,15 +332,11 @@ def _march_bwd(num, max_steps, progress, resid, cot):
     carry_bar[3] = carry_bar[3] + c_o[0]
     sc0_bar = {key: (c_sc[key][0] if key in c_sc else jnp.zeros_like(x)) for key, x in sc0.items()}
 
-    def zero(x):
+    def zero(x):  # the other inputs are not differentiated: zeros (None for integer leaves: float0 outside)
         x = jnp.asarray(x)
-        if jnp.issubdtype(x.dtype, jnp.inexact):
-            return jnp.zeros_like(x)
-        return np.zeros(x.shape, dtype=jax.dtypes.float0)
+        return jnp.zeros_like(x) if jnp.issubdtype(x.dtype, jnp.inexact) else None
 
-    zeros = lambda tree: jax.tree_util.tree_map(zero, tree)  # noqa: E731
-    return (case_bar, zeros(tab), zero(ell), tuple(carry_bar), sc0_bar, zeros(kin), zeros(nodes), zeros(codes),
-            zeros(ctrl), zeros(resume))
+    return case_bar, tuple(carry_bar), sc0_bar, jax.tree_util.tree_map(zero, rest)
 
 
 _march_diff.defvjp(_march_fwd, _march_bwd)

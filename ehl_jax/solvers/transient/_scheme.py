@@ -25,10 +25,12 @@ EXTRA_SCALARS = ("volume", "boundary_outflow", "sliding_speed", "mu_drive")
 
 
 # -- the jitted pieces ----------------------------------------------------------------------------------------------
-def _model(case, tab, ell, num) -> Model:
+def _model(case, tab, ell, num, ops=None) -> Model:
+    """The model of a step; ``ops`` (:func:`unit_elastic_operators` of ``num``) where the caller computed them once
+    outside its loops, else built here (the operators depend on x/ℓ only)."""
     grid = make_grid(ell, num)
-    if num.linear_solver.kernel_inverse:  # the operators depend on x/ℓ only (constants of the compiled step)
-        ops = unit_elastic_operators(num)
+    if num.linear_solver.kernel_inverse:
+        ops = unit_elastic_operators(num) if ops is None else ops
         return Model(ct=CaseTables(tab, case), grid=grid, M=ops.M, num=num, ops=ops)
     return Model(ct=CaseTables(tab, case), grid=grid, M=influence_matrix(grid), num=num)
 
