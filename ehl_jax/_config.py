@@ -57,7 +57,8 @@ def _persistent_cache():
     except OSError:  # read-only home: compile every time
         return
     jax.config.update("jax_compilation_cache_dir", str(root / "xla"))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    # every program that takes a tenth of a second to compile is kept (reading one back takes ~10-70 ms)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.1)
 
 
 _persistent_cache()

@@ -47,12 +47,13 @@ EXPORTED: list = []
 
 @functools.cache
 def _source_key() -> str:
-    """Hash of every source file of the package, the JAX version and the backend."""
+    """Hash of the package's source files (path, size and modification time of each: a stat, not a read of every
+    file, which costs a fresh process ~0.2 s), the JAX version and the backend."""
     h = hashlib.sha256()
     root = Path(__file__).resolve().parent
     for p in sorted(root.rglob("*.py")):
-        h.update(p.relative_to(root).as_posix().encode())
-        h.update(p.read_bytes())
+        st = p.stat()
+        h.update(f"{p.relative_to(root).as_posix()}:{st.st_size}:{st.st_mtime_ns}".encode())
     h.update(jax.__version__.encode())
     h.update(jax.default_backend().encode())
     return h.hexdigest()[:16]

@@ -13,12 +13,14 @@ needed and the global matplotlib backend (e.g. a notebook's) is left alone. They
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from matplotlib.ticker import LogFormatter
 
 from .io import atomic_path
 
@@ -31,7 +33,36 @@ def _positive(a) -> np.ndarray:
     return np.where(np.isfinite(a) & (a > 0), a, np.nan)
 
 
+_SUPERSCRIPT = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
+
+
+class _PlainLogFormatter(LogFormatter):
+    """Log-axis tick labels as plain text, 10⁻² and 2×10⁻² (the default formatter writes mathtext, whose parser
+    costs ~10 ms a label: about half a second of a figure)."""
+
+    def _num_to_string(self, x, vmin, vmax):
+        e = math.floor(math.log10(x) + 1e-9)
+        c = x / 10.0**e
+        power = "10" + str(e).translate(_SUPERSCRIPT)
+        return power if abs(c - round(c)) < 1e-9 and round(c) == 1 else f"{c:.3g}×{power}"
+
+
+def _plain_log_ticks(fig) -> None:
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if axis.get_scale() == "log":
+                axis.set_major_formatter(_PlainLogFormatter(labelOnlyBase=False))
+                axis.set_minor_formatter(_PlainLogFormatter(labelOnlyBase=False, minor_thresholds=(2, 0.5)))
+
+
+def _layout(fig) -> None:
+    """Plain-text log ticks, then ``tight_layout`` (which measures the labels)."""
+    _plain_log_ticks(fig)
+    fig.tight_layout()
+
+
 def _save(fig, path) -> Path:
+    _plain_log_ticks(fig)
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower() or "png"
     # every figure is laid out (tight_layout) before it is saved: a tight bounding box would draw it a second
@@ -60,30 +91,30 @@ def plot_tables(table_rows: Mapping[str, object], path, e_star: float | None = N
 
     p = np.asarray(table_rows["p_cont_Pa"], dtype=float)
     if e_star is not None:
-        ax1.loglog(s, _positive(p / float(e_star)), color="C0", label=r"$p_{\rm cont}/E^*$")
+        ax1.loglog(s, _positive(p / float(e_star)), color="C0", label="p_cont/E*")
     else:
-        ax1.loglog(s, _positive(p), color="C0", label=r"$p_{\rm cont}$ (Pa)")
-    ax1.loglog(s, _positive(table_rows["contact_area_ratio"]), color="C3", ls="--", label=r"$A/A_0$")
-    ax1.set_xlabel(r"$\bar u / h_{\rm rms}$")
-    ax1.set_ylabel(r"$p_{\rm cont}/E^*$,  $A/A_0$" if e_star is not None else r"$p_{\rm cont}$ (Pa),  $A/A_0$")
+        ax1.loglog(s, _positive(p), color="C0", label="p_cont (Pa)")
+    ax1.loglog(s, _positive(table_rows["contact_area_ratio"]), color="C3", ls="--", label="A/A0")
+    ax1.set_xlabel("ū/h_rms")
+    ax1.set_ylabel("p_cont/E*,  A/A0" if e_star is not None else "p_cont (Pa),  A/A0")
     ax1.set_title("(a) contact law")
     _floor_log_axis(ax1, [p / float(e_star) if e_star else p, table_rows["contact_area_ratio"]])
     ax1.grid(True, which="both", alpha=0.3)
     ax1.legend()
 
     curves = [
-        ("phi_p", r"$\phi_{\rm p}$", lambda v: v),
-        ("phi_s", r"$|\phi_{\rm s}|$", np.abs),
-        ("phi_f", r"$\phi_{\rm f}$", lambda v: v),
-        ("phi_fs", r"$\phi_{\rm fs}$", lambda v: v),
-        ("phi_fp", r"$\phi_{\rm fp}$", lambda v: v),
+        ("phi_p", "φ_p", lambda v: v),
+        ("phi_s", "|φ_s|", np.abs),
+        ("phi_f", "φ_f", lambda v: v),
+        ("phi_fs", "φ_fs", lambda v: v),
+        ("phi_fp", "φ_fp", lambda v: v),
     ]
     vals = []
     for i, (key, label, f) in enumerate(curves):
         v = f(np.asarray(table_rows[key], dtype=float))
         vals.append(v)
         ax2.loglog(s, _positive(v), color=f"C{i}", label=label)
-    ax2.set_xlabel(r"$\bar u / h_{\rm rms}$")
+    ax2.set_xlabel("ū/h_rms")
     ax2.set_ylabel("factor")
     ax2.set_title("(b) flow and friction factors")
     _floor_log_axis(ax2, vals)
@@ -91,7 +122,9 @@ def plot_tables(table_rows: Mapping[str, object], path, e_star: float | None = N
     ax2.legend()
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    # fixed margins instead of tight_layout, which would draw the figure once more to measure it (~0.4 s of the
+    # tables command); the tick labels of these log axes have a bounded width
+    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.12, top=0.86 if title else 0.92, wspace=0.22)
     return _save(fig, path)
 
 
@@ -109,15 +142,15 @@ def _floor_log_axis(ax, arrays, decades: float = 12.0) -> None:
 #: gap falls to ~1e-60 m, which would stretch a log axis over 50 decades
 GAP_PLOT_FLOOR_UM = 1e-4
 #: the minimum-gap axis label of every figure (the CSV column min_gap_m: the smallest mean separation ū over x)
-GAP_LABEL = r"minimum gap min$_x\,\bar u$ ($\mu$m)"
-GAP_FLOOR_NOTE = rf"values below {GAP_PLOT_FLOOR_UM:g} $\mu$m drawn at {GAP_PLOT_FLOOR_UM:g} $\mu$m"
+GAP_LABEL = "minimum gap min_x ū (µm)"
+GAP_FLOOR_NOTE = f"values below {GAP_PLOT_FLOOR_UM:g} µm drawn at {GAP_PLOT_FLOOR_UM:g} µm"
 
 
 def _speed_axis(speed) -> tuple[np.ndarray, str]:
     v = np.asarray(speed, dtype=float)
     if np.all(v > 0):
-        return np.log10(v), r"$\log_{10}\, v$ (m/s)"
-    return v, r"$v$ (m/s)"
+        return np.log10(v), "log₁₀ v (m/s)"
+    return v, "v (m/s)"
 
 
 def plot_stribeck(results: Sequence[tuple[str, object]], path, title: str | None = None):
@@ -143,8 +176,8 @@ def plot_stribeck(results: Sequence[tuple[str, object]], path, title: str | None
         ax_area.plot(x, np.asarray(r.contact_area_ratio, dtype=float), color=c, label=label)
         ax_gap.semilogy(x, _positive(np.asarray(r.min_gap, dtype=float) * 1e6), color=c, label=label)
         ax_load.plot(x, np.asarray(r.solid_load_ratio, dtype=float), color=c, label=label)
-    ax_mu.set_ylabel(r"friction coefficient $\mu$")
-    ax_mu.set_title(r"(a) $\mu$ (dashed: contact part)")
+    ax_mu.set_ylabel("friction coefficient μ")
+    ax_mu.set_title("(a) μ (dashed: contact part)")
     ax_area.set_ylabel("contact area ratio")
     ax_area.set_title("(b) contact area")
     ax_gap.set_ylabel(GAP_LABEL)
@@ -160,7 +193,7 @@ def plot_stribeck(results: Sequence[tuple[str, object]], path, title: str | None
         ax_area.legend(fontsize="small")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, path)
 
 
@@ -204,7 +237,7 @@ def plot_transient(results: Sequence[tuple[str, object]], path, window=None, tit
         axes[3].plot(t, np.asarray(r.contact_area_ratio, dtype=float)[m], color=c, label=label)
         axes[4].semilogy(t, np.maximum(np.asarray(r.min_gap, dtype=float)[m] * 1e6, GAP_PLOT_FLOOR_UM), color=c,
                          label=label)
-    labels = [("(a) sliding speed", r"$v$ (m/s)"), ("(b) friction coefficient (dashed: contact part)", r"$\mu$"),
+    labels = [("(a) sliding speed", "v (m/s)"), ("(b) friction coefficient (dashed: contact part)", "μ"),
               ("(c) load carried by solid contact", "solid load ratio"), ("(d) relative contact area",
                                                                          "contact area ratio"),
               (f"(e) minimum gap ({GAP_FLOOR_NOTE})", GAP_LABEL)]
@@ -212,13 +245,13 @@ def plot_transient(results: Sequence[tuple[str, object]], path, window=None, tit
         ax.set_title(ttl, fontsize="medium", loc="left")
         ax.set_ylabel(yl)
         ax.grid(True, which="both", alpha=0.3)
-    axes[-1].set_xlabel("time $t$ (s)")
+    axes[-1].set_xlabel("time t (s)")
     axes[1].legend(fontsize="small")
     if any(getattr(getattr(r, "case", None), "drive", "prescribed") == "spring" for _, r in results):
         axes[0].legend(fontsize="small")  # the drive's speed and the flat's
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, path)
 
 
@@ -244,14 +277,14 @@ def plot_stroke_angle(results: Sequence[tuple[str, object, float]], path, title:
     for ax in (ax1, ax2):
         ax.axvline(180.0, color="k", lw=0.8, ls=":")
         ax.grid(True, alpha=0.3)
-    ax1.set_ylabel(r"$\mu$")
+    ax1.set_ylabel("μ")
     ax2.set_ylabel("min gap (nm)")
     ax2.set_xlabel("stroke angle (deg)")
     ax2.set_xlim(0, 360)
     ax1.legend(fontsize="small")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, path)
 
 
@@ -298,10 +331,10 @@ def plot_transient_stribeck(results: Sequence[tuple[str, object]], path, steady=
             ax_gap.semilogy(x[part], _positive(g[part]), color=c, ls=ls, label=f"{label} ({suffix})")
             _arrows(ax_mu, x[part], mu[part], c)
             _arrows(ax_gap, x[part], np.where(g[part] > 0, g[part], np.nan), c)
-    ax_mu.set_xlabel(r"$\log_{10}|v|$ (m/s)")
-    ax_mu.set_ylabel(r"friction coefficient $\mu$")
+    ax_mu.set_xlabel("log₁₀|v| (m/s)")
+    ax_mu.set_ylabel("friction coefficient μ")
     ax_mu.set_title("(a) friction; arrows: time direction")
-    ax_gap.set_xlabel(r"$\log_{10}|v|$ (m/s)")
+    ax_gap.set_xlabel("log₁₀|v| (m/s)")
     ax_gap.set_ylabel(GAP_LABEL)
     ax_gap.set_title(f"(b) minimum gap ({GAP_FLOOR_NOTE})", fontsize="medium")
     for ax in (ax_mu, ax_gap):
@@ -309,7 +342,7 @@ def plot_transient_stribeck(results: Sequence[tuple[str, object]], path, steady=
     ax_mu.legend(fontsize="small")
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, path)
 
 
@@ -330,11 +363,11 @@ def plot_psd(psd, path, fit=None, title: str | None = None):
             ax.annotate(name, (qv, 1.0), xycoords=("data", "axes fraction"), xytext=(3, -12),
                         textcoords="offset points", fontsize=8, color="0.3")
     ax.set_xlabel("q (rad/m)")
-    ax.set_ylabel("C(q) (m$^4$)")
+    ax.set_ylabel("C(q) (m⁴)")
     ax.set_title(title or f"h_rms = {psd.h_rms:.3g} m, rms slope {psd.rms_slope:.3g}")
     ax.grid(True, which="both", alpha=0.25)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, path)
 
 
@@ -405,7 +438,7 @@ def plot_fit(result, path, title: str | None = None, dense: bool = True):
         if d.kind == "timeseries":
             x, xlabel, to_x = d.time, "time t (s)", (lambda t: t)
         else:
-            x, xlabel, to_x = np.log10(d.speed), r"$\log_{10}\, v$ (m/s)", np.log10
+            x, xlabel, to_x = np.log10(d.speed), "log₁₀ v (m/s)", np.log10
         ax.plot(x, d.mu, "o", ms=3.5, color="k", label=f"data ({d.name})", zorder=3)
         if cv is not None:
             xd = to_x(np.asarray(cv["x"]))
@@ -415,7 +448,7 @@ def plot_fit(result, path, title: str | None = None, dense: bool = True):
             ax.plot(x, m, "-", color="C0", label="fitted model (at the data points)")
             ax.plot(x, m0, "--", color="C1", label="start (at the data points)")
         ax.set_xlabel(xlabel)
-        ax.set_ylabel(r"friction coefficient $\mu$")
+        ax.set_ylabel("friction coefficient μ")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small")
         ax.set_title(f"{d.name} (weight {d.weight:g})")
@@ -423,7 +456,7 @@ def plot_fit(result, path, title: str | None = None, dense: bool = True):
     h = np.asarray(result.loss_history, dtype=float)
     ax.semilogy(np.arange(h.size), h, "o-", color="C2")
     ax.set_xlabel("iteration")
-    ax.set_ylabel(r"loss $\sum r^2$")
+    ax.set_ylabel("loss Σr²")
     ax.set_title("loss history")
     ax.grid(True, which="both", alpha=0.3)
     gc = getattr(result, "grid_check", None)
@@ -436,7 +469,7 @@ def plot_fit(result, path, title: str | None = None, dense: bool = True):
             bbox=dict(boxstyle="round", fc="white", alpha=0.8))
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, Path(path))
 
 
@@ -460,13 +493,13 @@ def plot_design(result, path, title: str | None = None):
         state = "active" if con["active"] else ("ok" if con["satisfied"] else "violated")
         ax.plot(np.log10(con["speed"]), con["limit"] * scale, "^" if con["op"] == ">=" else "v", color="k", ms=8,
                 label=f"{con['constraint']} ({state})")
-    ax_mu.set_ylabel(r"friction coefficient $\mu$")
+    ax_mu.set_ylabel("friction coefficient μ")
     ax_gap.set_ylabel(GAP_LABEL)
     for ax in (ax_mu, ax_gap):
-        ax.set_xlabel(r"$\log_{10}\, v$ (m/s)")
+        ax.set_xlabel("log₁₀ v (m/s)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize="small")
     vals = ", ".join(f"{k} {result.initial[k]:.3g} -> {result.values[k]:.3g}" for k in result.params)
     fig.suptitle(title or f"design: {vals}", fontsize="medium")
-    fig.tight_layout()
+    _layout(fig)
     return _save(fig, Path(path))

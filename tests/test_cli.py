@@ -308,3 +308,25 @@ def test_demo_bad_step(tmp_path, capsys):
     assert "--steps" in capsys.readouterr().err
     assert demo.main(["--bogus"]) == 2
     assert "--bogus" in _one_error_line(capsys.readouterr().err.replace("ehl-jax demo:", "ehl-jax:"))
+
+
+def test_figures_are_drawn_without_mathtext(tmp_path, monkeypatch):
+    """The figures write plain text (log ticks 10⁻², 2×10⁻³): the mathtext parser costs ~10 ms a label, half a
+    second of a figure. A parse attempt fails this test; the log-tick labels read back as the numbers they mark."""
+    import matplotlib.mathtext
+
+    from ehl_jax.plotting import _PlainLogFormatter, plot_stribeck, plot_tables
+
+    def no_mathtext(*a, **k):
+        raise AssertionError("mathtext parsed")
+
+    monkeypatch.setattr(matplotlib.mathtext.MathTextParser, "parse", no_mathtext)
+    s = np.geomspace(0.05, 20.0, 50)
+    rows = {"gap_over_hrms": s, "p_cont_Pa": 1e6 * np.exp(-s), "contact_area_ratio": 0.3 * np.exp(-s)}
+    rows.update({k: np.linspace(0.01, 1.0, s.size) for k in ("phi_p", "phi_s", "phi_f", "phi_fs", "phi_fp")})
+    _assert_png(plot_tables(rows, tmp_path / "t.png", e_star=1e7, title="case 'x'"))
+    case = Case.preset("default")
+    res = _fake_result(case, np.geomspace(1e-4, 1.0, 12), None)
+    _assert_png(plot_stribeck([("default", res)], tmp_path / "s.png"))
+    f = _PlainLogFormatter()
+    assert [f._num_to_string(x, 1e-3, 1e3) for x in (0.01, 1.0, 100.0, 2e-3)] == ["10⁻²", "10⁰", "10²", "2×10⁻³"]
