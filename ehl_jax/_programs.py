@@ -39,6 +39,10 @@ _MEMO: dict = {}
 _COMPILED: dict = {}
 #: key → thread preparing it
 _PENDING: dict = {}
+#: key → compiled executable of a program this process has called: one per key, whatever the commitment or
+#: placement of later arguments (``exp.call`` would be traced, lowered and fetched from the compilation cache
+#: again for each new such signature: ~0.7 s for the transient march)
+_RUNNERS: dict = {}
 #: keys of the calls this process ran on a prepared executable
 PREPARED_RUNS: list = []
 #: keys of the programs exported (traced and serialised) by this process
@@ -132,6 +136,17 @@ def exported(static_argnames=()):
                 else:
                     PREPARED_RUNS.append(key)
                     return jax.tree_util.tree_unflatten(out_tree, out)
+            runner = _RUNNERS.get(key)
+            if runner is None:
+                try:
+                    runner = _RUNNERS[key] = jax.jit(exp.call).lower(*specs).compile()
+                except Exception:  # noqa: BLE001 - the export's own call reports
+                    runner = None
+            if runner is not None:
+                try:
+                    return jax.tree_util.tree_unflatten(out_tree, runner(*leaves))
+                except (TypeError, ValueError):
+                    _RUNNERS.pop(key, None)
             return jax.tree_util.tree_unflatten(out_tree, exp.call(*leaves))
 
         def prepare(*args, **kwargs):

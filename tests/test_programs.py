@@ -112,3 +112,52 @@ def test_a_prepared_program_is_compiled_in_the_background_and_serves_the_call(tm
     np.testing.assert_allclose(out["y"], 1 + 2 * x + 3 * x**2 + 4 * x**3, rtol=1e-15)
     np.testing.assert_allclose(out["other"], 1 + 2 * x + 3 * x**2, rtol=1e-15)
     assert out["threads"] <= 1 and out["runs"] == 1 and out["exported"] == 2
+
+
+RUNNER_SCRIPT = r"""
+import json
+import jax
+import jax.numpy as jnp
+import numpy as np
+from ehl_jax import _programs
+
+@_programs.exported()
+def poly(x, c):
+    return c[0] + c[1] * x + c[2] * x**2
+
+import logging
+
+c = jnp.arange(1.0, 4.0)
+compiles = []
+
+
+class Log(logging.Handler):
+    def emit(self, record):
+        msg = record.getMessage()
+        if msg.startswith("Finished XLA compilation of jit(call"):  # the exported program's, not eager ops'
+            compiles.append(msg)
+
+
+logging.getLogger("jax").addHandler(Log())
+jax.config.update("jax_log_compiles", True)
+a = poly(jnp.linspace(0.0, 1.0, 5), c)  # an array computed on the device
+n_first = len(compiles)
+b = poly(jax.device_put(np.linspace(0.0, 1.0, 5)), c)  # one put there from the host
+d = poly(np.linspace(0.0, 1.0, 5), c)  # a numpy array
+print(json.dumps(dict(a=a.tolist(), b=b.tolist(), d=d.tolist(), first=n_first, later=len(compiles) - n_first,
+                      runners=len(getattr(_programs, "_RUNNERS", {})))))
+"""
+
+
+def test_an_exported_program_is_compiled_once_per_process_whatever_its_arguments_placement(tmp_path):
+    """One compiled executable per program and process: arguments computed on the device, put there from the host
+    or given as numpy arrays all run on it (``exp.call`` would be lowered and fetched again for each new such
+    signature: ~0.7 s for the transient march)."""
+    env = dict(os.environ, EHL_JAX_CACHE=str(tmp_path), EHL_JAX_EXPORT="1")
+    p = subprocess.run([sys.executable, "-c", RUNNER_SCRIPT], env=env, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    out = json.loads(p.stdout.strip().splitlines()[-1])
+    x = np.linspace(0.0, 1.0, 5)
+    for k in ("a", "b", "d"):
+        np.testing.assert_allclose(out[k], 1 + 2 * x + 3 * x**2, rtol=1e-15)
+    assert out["first"] >= 1 and out["later"] == 0 and out["runners"] == 1, out

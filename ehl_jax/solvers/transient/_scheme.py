@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ... import _config  # noqa: F401
+from ..._programs import exported
 from ...friction import FIELDS, SCALARS, observables
 from ...line_contact.elasticity import influence_matrix, unit_elastic_operators
 from ...line_contact.grid import make_grid
@@ -106,8 +107,9 @@ def _point_values(model: Model, y, v):
     return sc, gap, out
 
 
-@partial(jax.jit, static_argnames=("num",))
+@exported(static_argnames=("num",))
 def _point(case, tab, ell, y, v, num):
+    """Observables, gap, outflow and fields of a state (exported: a fresh process does not trace it)."""
     model = _model(case, tab, ell, num)
     sc, gap, out = _point_values(model, y, v)
     obs, _, _ = _observables(model, y, v)
