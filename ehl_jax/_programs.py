@@ -14,7 +14,9 @@ rebuilt.
 ``fn.prepare(*specs)`` loads or exports and compiles the program of a later call in a background thread (XLA
 compiles and loads without the GIL): the Stribeck curve prepares its march while its start compiles or loads and
 runs, so on two cores the two programs' compiles (cold cache) or loads (warm) overlap. The call waits for the
-thread and runs the compiled executable it left.
+thread and runs the compiled executable it left. ``fn.prefetch()`` does the same for the program of the function's
+most recent concrete call in any process (its key is noted in the cache folder), before the caller knows its
+arguments. A process compiles each program once, whatever the placement of later arguments.
 """
 
 from __future__ import annotations
@@ -43,6 +45,8 @@ _PENDING: dict = {}
 #: placement of later arguments (``exp.call`` would be traced, lowered and fetched from the compilation cache
 #: again for each new such signature: ~0.7 s for the transient march)
 _RUNNERS: dict = {}
+#: function name → key of its last concrete call in this process (already noted in the cache folder)
+_REMEMBERED: dict = {}
 #: keys of the calls this process ran on a prepared executable
 PREPARED_RUNS: list = []
 #: keys of the programs exported (traced and serialised) by this process
@@ -123,6 +127,7 @@ def exported(static_argnames=()):
             leaves, treedef, statics, specs, key = _parts(args, kwargs)
             if not enabled() or leaves is None:
                 return jitted(*args, **kwargs)
+            _remember(name, key)
             entry = _entry(treedef, specs, statics, key)
             if entry is None:  # not exportable: the jitted function
                 return jitted(*args, **kwargs)
@@ -174,11 +179,69 @@ def exported(static_argnames=()):
             _PENDING[key] = th
             th.start()
 
+        def prefetch():
+            """:func:`prepare` for the program of this function's most recent concrete call in any process (the
+            key it left in the cache folder), before the caller knows its arguments: a command that reruns a case
+            of the same grid finds the program loaded and compiled. A no-op where there is none or it is ready."""
+            if not enabled():
+                return
+            key = _recent(name)
+            if key is None or key in _COMPILED or key in _PENDING or key in _RUNNERS:
+                return
+            # the lowering of an export loads the LAPACK kernels from scipy.linalg: imported here first, since an
+            # import of it racing the caller's own would deadlock on the modules' import locks
+            import scipy.linalg  # noqa: F401
+
+            def work():
+                try:
+                    entry = _MEMO.get(key) or _load(key)
+                    if entry is None:
+                        return
+                    _MEMO[key] = entry
+                    specs = [jax.ShapeDtypeStruct(a.shape, a.dtype, weak_type=a.weak_type)
+                             for a in entry[0].in_avals]
+                    _COMPILED[key] = jax.jit(entry[0].call).lower(*specs).compile()
+                except Exception:  # noqa: BLE001 - the call itself loads or exports and reports
+                    pass
+
+            th = threading.Thread(target=work, name=f"ehl_jax-prefetch-{fn.__qualname__}", daemon=False)
+            _PENDING[key] = th
+            th.start()
+
         call.jitted = jitted
         call.prepare = prepare
+        call.prefetch = prefetch
         return call
 
     return wrap
+
+
+def _recent_path(name: str) -> Path | None:
+    folder = _folder()
+    return None if folder is None else folder / f"recent-{hashlib.sha256(name.encode()).hexdigest()[:16]}.txt"
+
+
+def _remember(name: str, key: str) -> None:
+    """Note ``key`` as the most recent program of the function ``name`` (for :func:`exported`'s ``prefetch``)."""
+    if _REMEMBERED.get(name) == key:
+        return
+    _REMEMBERED[name] = key
+    path = _recent_path(name)
+    if path is None or _recent(name) == key:
+        return
+    try:
+        path.write_text(key)
+    except OSError:
+        pass
+
+
+def _recent(name: str) -> str | None:
+    path = _recent_path(name)
+    try:
+        key = path.read_text().strip() if path is not None else ""
+    except OSError:
+        return None
+    return key if len(key) == 24 and all(c in "0123456789abcdef" for c in key) else None
 
 
 def _load(key):

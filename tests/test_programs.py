@@ -161,3 +161,40 @@ def test_an_exported_program_is_compiled_once_per_process_whatever_its_arguments
     for k in ("a", "b", "d"):
         np.testing.assert_allclose(out[k], 1 + 2 * x + 3 * x**2, rtol=1e-15)
     assert out["first"] >= 1 and out["later"] == 0 and out["runners"] == 1, out
+
+
+PREFETCH_SCRIPT = r"""
+import json, sys
+import jax.numpy as jnp
+from ehl_jax import _programs
+
+@_programs.exported()
+def poly(x, c):
+    return c[0] + c[1] * x + c[2] * x**2
+
+poly.prefetch()  # the program of this function's last call in an earlier process, if any
+threads = [t for t in __import__("threading").enumerate() if t.name.startswith("ehl_jax-prefetch")]
+y = poly(jnp.linspace(0.0, 1.0, int(sys.argv[1])), jnp.arange(1.0, 4.0))
+print(json.dumps(dict(y=y.tolist(), threads=len(threads), prepared=len(_programs.PREPARED_RUNS))))
+"""
+
+
+def test_a_fresh_process_prefetches_the_program_of_the_last_call(tmp_path):
+    """``fn.prefetch()`` loads and compiles, in the background, the program of the function's most recent call in
+    an earlier process (its key is noted in the cache folder): the first process has none to fetch, the second
+    runs its call on the prefetched executable, a call of another shape falls back to its own program."""
+    env = dict(os.environ, EHL_JAX_CACHE=str(tmp_path), EHL_JAX_EXPORT="1")
+
+    def run(n):
+        p = subprocess.run([sys.executable, "-c", PREFETCH_SCRIPT, str(n)], env=env, capture_output=True, text=True,
+                           timeout=300)
+        assert p.returncode == 0, p.stderr[-3000:]
+        return json.loads(p.stdout.strip().splitlines()[-1])
+
+    first, second, other = run(5), run(5), run(7)
+    for out, n in ((first, 5), (second, 5), (other, 7)):
+        x = np.linspace(0.0, 1.0, n)
+        np.testing.assert_allclose(out["y"], 1 + 2 * x + 3 * x**2, rtol=1e-15)
+    assert (first["threads"], first["prepared"]) == (0, 0)
+    assert (second["threads"], second["prepared"]) == (1, 1)
+    assert other["prepared"] == 0  # the prefetched program (5 points) does not serve 7 points

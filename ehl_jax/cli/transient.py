@@ -233,6 +233,11 @@ def cmd_transient(args: argparse.Namespace) -> int:
     _check_cells(args.cells)
     if not (math.isfinite(args.dt_scale) and args.dt_scale > 0):
         raise ParameterError("--dt-scale", args.dt_scale, "", "a finite number > 0")
+    from ..solvers.transient._compiled import _march_exported
+
+    # the march of the last run (its grid and buffers) loads and compiles in the background while this run reads
+    # its case and tables and finds its dry start
+    _march_exported.prefetch()
     case, kin, t_end, preset, note = resolve_transient(args.case, args.kinematics, args.t_end)
     if note:
         say(note)
