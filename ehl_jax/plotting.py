@@ -251,7 +251,8 @@ def plot_transient(results: Sequence[tuple[str, object]], path, window=None, tit
         axes[0].legend(fontsize="small")  # the drive's speed and the flat's
     if title:
         fig.suptitle(title)
-    _layout(fig)
+    # fixed margins, as in plot_tables: tight_layout would draw the five panels once more (~0.25 s)
+    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.045, top=0.95 if title else 0.97, hspace=0.3)
     return _save(fig, path)
 
 
