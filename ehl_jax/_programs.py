@@ -165,19 +165,8 @@ def exported(static_argnames=()):
             if leaves is None or key in _COMPILED or key in _PENDING:
                 return
 
-            def work():
-                try:
-                    entry = _fetch(treedef, specs, statics, key)
-                    if entry is None:
-                        return
-                    _COMPILED[key] = jax.jit(entry[0].call).lower(*specs).compile()
-                except Exception:  # noqa: BLE001 - the call itself loads or exports and reports
-                    pass
-
-            # not a daemon: an exit (an error, Ctrl-C) waits for the compile instead of tearing XLA down under it
-            th = threading.Thread(target=work, name=f"ehl_jax-prepare-{fn.__qualname__}", daemon=False)
-            _PENDING[key] = th
-            th.start()
+            _compile_in_background(key, lambda: _fetch(treedef, specs, statics, key),
+                                   f"ehl_jax-prepare-{fn.__qualname__}")
 
         def prefetch():
             """:func:`prepare` for the program of this function's most recent concrete call in any process (the
@@ -192,21 +181,13 @@ def exported(static_argnames=()):
             # import of it racing the caller's own would deadlock on the modules' import locks
             import scipy.linalg  # noqa: F401
 
-            def work():
-                try:
-                    entry = _MEMO.get(key) or _load(key)
-                    if entry is None:
-                        return
+            def fetch():
+                entry = _MEMO.get(key) or _load(key)
+                if entry is not None:
                     _MEMO[key] = entry
-                    specs = [jax.ShapeDtypeStruct(a.shape, a.dtype, weak_type=a.weak_type)
-                             for a in entry[0].in_avals]
-                    _COMPILED[key] = jax.jit(entry[0].call).lower(*specs).compile()
-                except Exception:  # noqa: BLE001 - the call itself loads or exports and reports
-                    pass
+                return entry
 
-            th = threading.Thread(target=work, name=f"ehl_jax-prefetch-{fn.__qualname__}", daemon=False)
-            _PENDING[key] = th
-            th.start()
+            _compile_in_background(key, fetch, f"ehl_jax-prefetch-{fn.__qualname__}")
 
         call.jitted = jitted
         call.prepare = prepare
@@ -214,6 +195,26 @@ def exported(static_argnames=()):
         return call
 
     return wrap
+
+
+def _compile_in_background(key: str, fetch, label: str) -> None:
+    """A thread that takes the export of ``key`` (``fetch()``: (export, output tree) or None) and leaves its
+    compiled executable in ``_COMPILED``; the program's call waits for it (``_PENDING``)."""
+
+    def work():
+        try:
+            entry = fetch()
+            if entry is None:
+                return
+            specs = [jax.ShapeDtypeStruct(a.shape, a.dtype, weak_type=a.weak_type) for a in entry[0].in_avals]
+            _COMPILED[key] = jax.jit(entry[0].call).lower(*specs).compile()
+        except Exception:  # noqa: BLE001 - the call itself loads or exports and reports
+            pass
+
+    # not a daemon: an exit (an error, Ctrl-C) waits for the compile instead of tearing XLA down under it
+    th = threading.Thread(target=work, name=label, daemon=False)
+    _PENDING[key] = th
+    th.start()
 
 
 def _recent_path(name: str) -> Path | None:
