@@ -193,7 +193,7 @@ def plot_stribeck(results: Sequence[tuple[str, object]], path, title: str | None
         ax_area.legend(fontsize="small")
     if title:
         fig.suptitle(title)
-    _layout(fig)
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.07, top=0.92 if title else 0.95, wspace=0.22, hspace=0.25)  # fixed margins: see plot_tables
     return _save(fig, path)
 
 
@@ -285,7 +285,7 @@ def plot_stroke_angle(results: Sequence[tuple[str, object, float]], path, title:
     ax1.legend(fontsize="small")
     if title:
         fig.suptitle(title)
-    _layout(fig)
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.08, top=0.92 if title else 0.95, hspace=0.2)  # fixed margins: see plot_tables
     return _save(fig, path)
 
 
