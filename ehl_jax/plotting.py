@@ -65,8 +65,8 @@ def _save(fig, path) -> Path:
     _plain_log_ticks(fig)
     path = Path(path)
     fmt = path.suffix.lstrip(".").lower() or "png"
-    # every figure is laid out (tight_layout) before it is saved: a tight bounding box would draw it a second
-    # time (0.3-0.5 s of the tables command's ~1 s figure)
+    # every figure has its layout (fixed margins or tight_layout) before it is saved: a tight bounding box would
+    # draw it a second time (0.3-0.5 s of the tables command's ~1 s figure)
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format=fmt, dpi=150)
     return path
