@@ -34,6 +34,7 @@ test-all: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/tables.py
 	$(BIN)/python benchmarks/stribeck.py
+	$(BIN)/python benchmarks/solver_parts.py
 	$(BIN)/python benchmarks/transient.py
 	$(BIN)/python benchmarks/fit.py
 	$(BIN)/python benchmarks/latency.py

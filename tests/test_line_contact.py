@@ -127,3 +127,20 @@ def test_chks_and_fischer_burmeister_give_the_same_stribeck_curve():
         np.testing.assert_allclose(np.asarray(getattr(a, key)), np.asarray(getattr(b, key)), rtol=1e-6, err_msg=key)
     sl_a, sl_b = np.asarray(a.solid_load_ratio), np.asarray(b.solid_load_ratio)
     assert np.max(np.abs(sl_a - sl_b)) < 1e-7
+
+
+@pytest.mark.parametrize("n", [97, 161, 321, 641])
+def test_blocked_lu_solve_matches_a_dense_solve_and_its_transpose(n):
+    """The reduced system's solve with the LU factors cut into blocks (:func:`tri_blocks`: 1, 2, 4 and 8 blocks at
+    these sizes): aᵀx = b to round-off, and its transpose (reverse mode) solves a x = c."""
+    from ehl_jax.line_contact.linear_solvers import _lu_factors, _lu_solve_t, tri_blocks
+
+    rng = np.random.default_rng(n)
+    a = rng.standard_normal((n, n)) + np.diag(rng.uniform(1.0, 3.0, n)) * np.sqrt(n)
+    b, c = rng.standard_normal(n), rng.standard_normal(n)
+    f = jax.jit(_lu_factors)(jnp.asarray(a))
+    assert ("lu" in f) == (tri_blocks(n) == 1) and len(f.get("diag", (0,))) == tri_blocks(n)
+    x = jax.jit(_lu_solve_t)(f, jnp.asarray(b))
+    np.testing.assert_allclose(np.asarray(x), np.linalg.solve(a.T, b), rtol=0, atol=1e-12 * np.abs(x).max())
+    xt = jax.jit(lambda c: jax.linear_transpose(lambda r: _lu_solve_t(f, r), jnp.asarray(b))(c)[0])(jnp.asarray(c))
+    np.testing.assert_allclose(np.asarray(xt), np.linalg.solve(a, c), rtol=0, atol=1e-12 * np.abs(xt).max())

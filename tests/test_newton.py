@@ -66,12 +66,13 @@ def test_a_failed_guess_is_retried_from_the_next_and_the_root_keeps_its_derivati
     assert not bool(st0.converged) and float(y0[0]) == 0.0 and int(st0.iterations) == 0
 
 
-def test_factors_of_an_earlier_solve_serve_chord_steps_and_leave_the_root_and_its_derivative():
-    """``factors=``: y³ + y = θ, from the root y1 at θ = 1 (a transient's last state). The factors of the Jacobian
-    at y1 give chord steps that contract at θ = 1.005, so no Jacobian is formed (0 iterations, the factors come
-    back unchanged) and the root is the plain solve's to the tolerance. Factors of a distant problem (the Jacobian
-    at y = 10) do not contract, the chord step is undone and Newton takes over; ``use_factors=False`` is the plain
-    solve. The root's derivative is the implicit one, 1/(3y² + 1), whichever factors served."""
+def test_factors_of_an_earlier_solve_serve_broyden_steps_and_leave_the_root_and_its_derivative():
+    """``factors=``: y³ + y = θ, from the root y1 at θ = 1 (a transient's last state). With the factors of the
+    Jacobian at y1 the Broyden steps converge at θ = 1.005, so no Jacobian is formed (0 iterations, the factors
+    come back unchanged) and the root is the plain solve's to the tolerance. Factors of a distant problem (the
+    Jacobian at y = 10, 170 times the slope at the root) would need a step far longer than the first correction:
+    the Broyden steps stop and Newton takes over; ``use_factors=False`` is the plain solve. The root's derivative
+    is the implicit one, 1/(3y² + 1), whichever factors served."""
     from ehl_jax.solvers.newton import dense_lu
 
     F = lambda y, th: y**3 + y - th  # noqa: E731
@@ -99,6 +100,37 @@ def test_factors_of_an_earlier_solve_serve_chord_steps_and_leave_the_root_and_it
     d = 1.0 / (3.0 * float(plain[0]) ** 2 + 1.0)
     for f in (f_near, f_far):
         assert float(jax.grad(lambda t, f=f: lagged(t, f)[0][0])(th)[0]) == pytest.approx(d, rel=1e-10)
+
+
+@pytest.mark.parametrize("rank", [1, 3])
+def test_broyden_steps_learn_a_low_rank_change_of_the_jacobian_where_chord_steps_stall(rank):
+    """A linear system A y = b whose matrix differs from the held factors' B₀ by rank r: A = B₀(I + 0.9 P), P the
+    orthogonal projector on r random directions, so ρ(I − B₀⁻¹A) = 0.9 and chord steps with B₀ would contract by
+    only 0.9 per step (the transient's film front crossing a cell: a few Reynolds rows change). Broyden's (good)
+    method, started with B₀, terminates on a linear system in at most 2n steps and learns a rank-r difference in
+    about 2r: the solve converges to A⁻¹b without forming a Jacobian (0 iterations, the factors come back
+    unchanged)."""
+    from ehl_jax.solvers.newton import LAGGED_BROYDEN, dense_lu
+
+    rng = np.random.default_rng(rank)
+    n = 12
+    B0 = np.eye(n) * 3.0 + 0.3 * rng.standard_normal((n, n))
+    Q, _ = np.linalg.qr(rng.standard_normal((n, rank)))
+    A = jnp.asarray(B0 @ (np.eye(n) + 0.9 * Q @ Q.T))
+    B0 = jnp.asarray(B0)
+    assert np.max(np.abs(np.linalg.eigvals(np.eye(n) - np.linalg.solve(np.asarray(B0), np.asarray(A))))) == \
+        pytest.approx(0.9, rel=1e-9)
+    b = jnp.asarray(rng.standard_normal(n))
+    factor, _ = dense_lu()
+    f0 = factor(B0)
+    F = lambda y, th: A @ y - th  # noqa: E731
+    y, st, f_out = jax.jit(lambda th: newton_solve(F, jnp.zeros(n), th, tol=1e-12, max_iter=20, max_dlog=1e3,
+                                                   n_log=0, factors=f0, use_factors=True))(b)
+    assert 2 * rank + 2 <= LAGGED_BROYDEN
+    assert bool(st.converged) and int(st.iterations) == 0
+    np.testing.assert_allclose(np.asarray(y), np.linalg.solve(np.asarray(A), np.asarray(b)), rtol=0, atol=1e-11)
+    for a, c in zip(jax.tree_util.tree_leaves(f_out), jax.tree_util.tree_leaves(f0)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(c))
 
 
 CASE = ej.Case.preset("default")

@@ -45,7 +45,10 @@ def test_jit_and_vmap_of_transient_match_the_concrete_runs():
     for i, ref in enumerate(refs):
         n = int(b.n_points[i])
         assert n == ref.t.size
-        np.testing.assert_allclose(np.asarray(b.t[i, :n]), ref.t, rtol=1e-12)
+        # the batched program's round-off moves each root within the Newton tolerance (its guess, the quadratic
+        # through three states, amplifies it), and the step control reads μ of those roots: measured 2e-10 in t
+        # and 1.2e-10 in μ relative, 1e-13 with the linear guess
+        np.testing.assert_allclose(np.asarray(b.t[i, :n]), ref.t, rtol=1e-9)
         np.testing.assert_allclose(np.asarray(b.mu[i, :n]), np.asarray(ref.mu), rtol=1e-8, atol=1e-12)
         assert np.all(np.asarray(b.t[i, n:]) == T) and np.all(np.asarray(b.mu[i, n:]) == np.asarray(b.mu[i, n - 1]))
         assert float(jnp.trapezoid(b.mu[i], b.t[i])) == pytest.approx(_trapz(ref), rel=1e-10)
@@ -200,3 +203,21 @@ def test_the_adjoint_factorises_one_jacobian_per_step_and_inverts_the_kernel_onc
     in_loop = sum(e.primitive.name == "lu" for e in _equations(loops[0].params["jaxpr"].jaxpr))
     outside = sum(e.primitive.name == "lu" for e in _equations(inner)) - in_loop
     assert (in_loop, outside) == (1, 1), (in_loop, outside)
+
+
+def test_the_step_guess_is_the_quadratic_through_three_states_and_the_line_after_a_restart():
+    """``_predictor``: exact for a state quadratic in t when both earlier steps are usable (h2 > 0), the line
+    through the last two (weight wex) when only the last one is (h2 = 0: the step before it crossed a restart), the
+    last state when wex = 0; the reach is capped at twice the last step, as the line's."""
+    from ehl_jax.solvers.transient._compiled import _predictor
+
+    q = lambda t: jnp.asarray([1.0 + 2.0 * t - 3.0 * t**2, -t**2])  # noqa: E731
+    t0, h1, h2, dt = 0.7, 0.05, 0.08, 0.07
+    y, yp, ypp = q(t0), q(t0 - h1), q(t0 - h1 - h2)
+    np.testing.assert_allclose(np.asarray(_predictor(y, yp, ypp, dt, h1, h2, dt / h1)), np.asarray(q(t0 + dt)),
+                               rtol=1e-13)
+    np.testing.assert_allclose(np.asarray(_predictor(y, yp, ypp, 5 * h1, h1, h2, 2.0)), np.asarray(q(t0 + 2 * h1)),
+                               rtol=1e-13)
+    lin = y + (dt / h1) * (y - yp)
+    np.testing.assert_allclose(np.asarray(_predictor(y, yp, ypp, dt, h1, 0.0, dt / h1)), np.asarray(lin), rtol=1e-15)
+    np.testing.assert_array_equal(np.asarray(_predictor(y, yp, ypp, dt, h1, h2, 0.0)), np.asarray(y))

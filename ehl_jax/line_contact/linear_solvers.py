@@ -94,14 +94,71 @@ def _inverse_permutation(perm):
     return jnp.zeros_like(perm).at[perm].set(jnp.arange(perm.shape[0], dtype=perm.dtype))
 
 
-def _lu_solve_t(lu, iperm, b):
-    """x with Aᵀx = b from the LU factors of A (P A = L U; iperm the inverse of P's row permutation): Uᵀ Lᵀ P x = b.
-    The triangular solves take lu itself with ``transpose_a``: getrf leaves it column-major, as LAPACK's trsm wants
-    it, so XLA passes it without an N² copy (luᵀ would need a transposing one). A gather, not a scatter, applies Pᵀ,
-    so that JAX can transpose the solve (reverse mode)."""
-    x = jax.lax.linalg.triangular_solve(lu, b[:, None], left_side=True, lower=False, transpose_a=True)
-    x = jax.lax.linalg.triangular_solve(lu, x, left_side=True, lower=True, unit_diagonal=True, transpose_a=True)
-    return x[iperm, 0]
+#: rows per block of the blocked triangular solves with the reduced LU factors (:func:`_lu_factors`), at most
+#: TRI_BLOCKS_MAX blocks; below two blocks' rows (~160 unknowns) one trsm per triangle is faster
+TRI_BLOCK_ROWS = 80
+TRI_BLOCKS_MAX = 8
+
+
+def tri_blocks(n: int) -> int:
+    """Blocks of the triangular solves of an n×n LU (1: LAPACK's trsm on the whole triangles)."""
+    return max(1, min(TRI_BLOCKS_MAX, n // TRI_BLOCK_ROWS))
+
+
+def _edges(n: int, nb: int) -> list[int]:
+    return [round(i * n / nb) for i in range(nb + 1)]
+
+
+def _lu_factors(a):
+    """LU factors of the reduced matrix ``a`` (P a = L U) as :func:`_lu_solve_t` reads them: the inverse row
+    permutation and, from ~160 unknowns (:func:`tri_blocks`), the factors cut into diagonal blocks and the column
+    panels above (U) and below (L) them, each a contiguous array. A solve is then one small triangular solve per
+    block and factor and matrix-vector products with the panels: LAPACK's trsm packs its whole triangle for every
+    call, which for one right-hand side at 321 unknowns costs ~30 µs per triangle, about three times the panels'
+    products (``benchmarks/solver_parts.py``: 62 against 38 µs for both triangles, 219 against 105 at 641)."""
+    lu, _, perm = jax.lax.linalg.lu(a)
+    iperm = _inverse_permutation(perm)
+    n = lu.shape[0]
+    nb = tri_blocks(n)
+    if nb == 1:
+        return dict(lu=lu, iperm=iperm)
+    e = _edges(n, nb)
+    return dict(
+        iperm=iperm,
+        diag=tuple(lu[e[i] : e[i + 1], e[i] : e[i + 1]] for i in range(nb)),
+        up=tuple(lu[: e[i], e[i] : e[i + 1]] for i in range(1, nb)),
+        lo=tuple(lu[e[i + 1] :, e[i] : e[i + 1]] for i in range(nb - 1)),
+    )
+
+
+def _lu_solve_t(f, b):
+    """x with aᵀx = b from :func:`_lu_factors` of a (P a = L U): Uᵀ Lᵀ P x = b, by block forward substitution
+    with Uᵀ and block back substitution with Lᵀ; a gather, not a scatter, applies Pᵀ, so that JAX can transpose
+    the solve (reverse mode)."""
+    tri = jax.lax.linalg.triangular_solve
+    if "lu" in f:
+        x = tri(f["lu"], b[:, None], left_side=True, lower=False, transpose_a=True)
+        x = tri(f["lu"], x, left_side=True, lower=True, unit_diagonal=True, transpose_a=True)
+        return x[f["iperm"], 0]
+    diag, up, lo = f["diag"], f["up"], f["lo"]
+    nb = len(diag)
+    e = [0]
+    for d in diag:
+        e.append(e[-1] + d.shape[0])
+    w = []
+    for i in range(nb):
+        c = b[e[i] : e[i + 1]]
+        if i:
+            c = c - jnp.concatenate(w) @ up[i - 1]
+        w.append(tri(diag[i], c[:, None], left_side=True, lower=False, transpose_a=True)[:, 0])
+    w = jnp.concatenate(w)
+    z = [None] * nb
+    for i in reversed(range(nb)):
+        c = w[e[i] : e[i + 1]]
+        if i < nb - 1:
+            c = c - jnp.concatenate(z[i + 1 :]) @ lo[i]
+        z[i] = tri(diag[i], c[:, None], left_side=True, lower=True, unit_diagonal=True, transpose_a=True)[:, 0]
+    return jnp.concatenate(z)[f["iperm"]]
 
 
 def dense_solver(model, v, tr):
@@ -158,14 +215,12 @@ def schur_solver(model, v, tr):
         St = jnp.diag(B["dg"]) + B["kh"] * (B["dpc"][:, None] * model.M.T - pr * band_tmul(Z, B["dl"], b_))
         row = B["dpc"] * dx / c.load - band_tmul(w, B["dl"], b_)
         Rt = jnp.block([[St, row[:, None]], [-jnp.ones((1, n)), jnp.zeros((1, 1))]])
-        lu, piv = jax.scipy.linalg.lu_factor(Rt)
-        iperm = _inverse_permutation(jax.lax.linalg.lu_pivots_to_permutation(piv, n + 1))
-        return dict(lu=lu, iperm=iperm, Z=Z, w=w, rp=B["rp"], dl=B["dl"], kh=B["kh"])
+        return dict(**_lu_factors(Rt), Z=Z, w=w, rp=B["rp"], dl=B["dl"], kh=B["kh"])
 
     def solve(f, rhs):
         bg, br, bw = rhs[:n], rhs[n : 2 * n], rhs[2 * n]
         red = jnp.concatenate([bg - (f["kh"] * pr) * (br @ f["Z"]), (bw - f["w"] @ br)[None]])
-        sol = _lu_solve_t(f["lu"], f["iperm"], red)
+        sol = _lu_solve_t(f, red)
         dl, du = sol[:n], sol[n]
         dP = tsolve(*f["rp"], (br - band_mv(f["dl"], b_, dl))[:, None])[:, 0]
         return jnp.concatenate([dl, dP, du[None]])
@@ -217,14 +272,13 @@ def elastic_solver(model, v, tr):
         cols += [last, idx, jnp.asarray([n])]
         vals += [-kd * D, tri(t, m1), jnp.sum(kd)[None]]
         Rt = Rt.at[jnp.concatenate(rows), jnp.concatenate(cols)].add(jnp.concatenate(vals))
-        lu, _, perm = jax.lax.linalg.lu(Rt)
-        return dict(lu=lu, iperm=_inverse_permutation(perm), t=t, D=D, C=C, kh=kh, kd=kd)
+        return dict(**_lu_factors(Rt), t=t, D=D, C=C, kh=kh, kd=kd)
 
     def solve(f, rhs):
         bg, br, bw = rhs[:n], rhs[n : 2 * n], rhs[2 * n]
         kh = f["kh"]
         red = jnp.concatenate([(kh * pr) * br - tri(f["t"], bg @ KT), (c.load * kh * bw - f["kd"] @ bg)[None]])
-        sol = _lu_solve_t(f["lu"], f["iperm"], red)
+        sol = _lu_solve_t(f, red)
         dl, dU = sol[:n], sol[n]
         cq = (bg - f["D"] * dl + dU) @ KT  # (k/h) q
         dP = (cq / kh - f["C"] * dl) / pr

@@ -7,8 +7,8 @@
   simplified correction with the same factors); failing that, a trial that lowers ‖F‖ (Armijo on ‖F‖) or that
   is converged is accepted. A trial step that yields a non-finite residual counts as a failed trial, never as a
   result. After a full, contracting step, chord steps reuse the factors while they contract by ½. A sequence of
-  neighbouring problems (the time steps of a transient) may pass the last solve's factors in: chord steps with
-  them come first, and a Jacobian is formed only where they stop contracting.
+  neighbouring problems (the time steps of a transient) may pass the last solve's factors in: Broyden steps with
+  them as the initial Jacobian come first, and a Jacobian is formed only where they stop making progress.
 * Convergence: max-norm of the scaled residual ≤ tol, or ≤ STALL_FACTOR·tol at an iterate where the damped step
   stalls (no trial passes any test: the iterate cannot be improved in float64). Such floors occur at a film front
   invading a closed soft contact: the front cell's Reynolds row moves by 1e5 per unit of the ln π two cells
@@ -38,8 +38,15 @@ from .. import _config  # noqa: F401
 
 #: a stalled iterate is accepted if its residual is within this factor of the tolerance (see the module docstring)
 STALL_FACTOR = 10.0
-#: chord steps at most with the factors of an earlier solve (``newton_solve(..., factors=)``)
-LAGGED_CHORD = 6
+#: Broyden steps at most from the factors of an earlier solve (``newton_solve(..., factors=)``): B₀ is that
+#: Jacobian, and each step's rank-one update learns where the new problem's Jacobian differs from it. A film front
+#: crossing a cell changes a few Reynolds rows; chord steps with the old factors then stall (contraction 0.75),
+#: while Broyden's method converges superlinearly in that low-rank difference (seed Fig. 9: ~10 steps to 1e-11)
+LAGGED_BROYDEN = 12
+#: after this many Broyden steps, their best iterate must have cut the merit ‖B₀⁻¹F‖ to BROYDEN_PROGRESS of the
+#: first correction's size, else Newton takes over (a diverging or wandering sequence is not run to the cap)
+BROYDEN_PATIENCE = 3
+BROYDEN_PROGRESS = 0.05
 
 
 class NewtonStatus(NamedTuple):
@@ -126,11 +133,13 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
     trial — its first try is the loop's first pass, not a separate evaluation — and the chord steps).
 
     ``factors`` (with the traced flag ``use_factors``): the factorisation of an earlier solve (of a neighbouring
-    problem: the last time step). Before any Jacobian is formed, chord steps with it are taken while each one
-    contracts by ½ (:data:`LAGGED_CHORD` at most; the first step must contract too, and must change no live ln π
-    by more than ``max_dlog``); a step that does not contract is undone, and Newton goes on from the last
-    contracting iterate. Returns ``(y, status, factors)``: the factors of the last Jacobian formed (``factors``
-    itself if none was). The root does not depend on the factors used on the way, except within the tolerance.
+    problem: the last time step). Before any Jacobian is formed, Broyden's (good) method runs with that Jacobian
+    as B₀ (:data:`LAGGED_BROYDEN` steps at most, in Kelley's recursion: one residual, one solve with the factors
+    and a few dot products per step). It stops where a step is longer than the first correction, changes a live
+    ln π by more than ``max_dlog`` or yields a non-finite residual, or where after :data:`BROYDEN_PATIENCE` steps
+    the best merit ‖B₀⁻¹F‖ is still above BROYDEN_PROGRESS of the first; Newton then goes on from the iterate of
+    least merit. Returns ``(y, status, factors)``: the factors of the last Jacobian formed (``factors`` itself if
+    none was). The root does not depend on the factors used on the way, except within the tolerance.
     """
 
     if linsolve is None:
@@ -160,29 +169,55 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
         live = (lg > -40.0) | (lg + dlg > -40.0)
         return jnp.max(jnp.where(live, jnp.abs(dlg), 0.0))
 
-    def lagged_chord(y, r, f, use):
-        """Chord steps with the factors ``f`` of an earlier Jacobian while they contract by ½."""
-        d = lsolve(f, -r)
-        nd = finite_norm(d)
-        go = use & jnp.isfinite(nd) & (big_log_change(y, d) <= max_dlog) & (rnorm(y, r) > tol)
+    def lagged_broyden(y, r, f, use):
+        """Broyden's (good) method with B₀ the earlier Jacobian of the factors ``f`` (see :data:`LAGGED_BROYDEN`)."""
+        s0 = lsolve(f, -r)
+        n0 = finite_norm(s0)
+        go = use & jnp.isfinite(n0) & (big_log_change(y, s0) <= max_dlog) & (rnorm(y, r) > tol)
+        m = LAGGED_BROYDEN
+        S = jnp.zeros((m + 1, y.shape[0]), y.dtype).at[0].set(jnp.where(go, s0, 0.0))
+        Q = jnp.zeros((m + 1, m + 1), y.dtype).at[0, 0].set(jnp.where(go, n0**2, 0.0))  # Gram matrix S Sᵀ
+        idx = jnp.arange(m)
 
-        def c_(s):
-            yc, rc, d, nd, k, go = s
-            return go & (k < LAGGED_CHORD)
+        def c_(c):
+            return c[-1] & (c[7] < m)
 
-        def b_(s):
-            yc, rc, d, nd, k, _ = s
-            yt = yc + d
+        def b_(c):
+            yc, rc, yb, rb, nb, S, Q, k, _ = c
+            s = S[k]
+            yt = yc + s
             rt = Fc(yt)
-            dn = lsolve(f, -rt)
-            ndn = finite_norm(dn)
             fin = jnp.all(jnp.isfinite(rt))
             done = fin & (rnorm(yt, rt) <= tol)
-            ok = fin & ((ndn <= 0.5 * nd) | done)
-            return (jnp.where(ok, yt, yc), jnp.where(ok, rt, rc), dn, ndn, k + 1, ok & ~done)
+            z0 = lsolve(f, -rt)  # −B₀⁻¹F: the merit of yt, and the start of the next step's recursion
+            nz = finite_norm(z0)
+            better = fin & (done | (nz < nb))
+            yb, rb, nb = jnp.where(better, yt, yb), jnp.where(better, rt, rb), jnp.where(better, nz, nb)
+            # the next step from the stored ones, Kelley's recursion for B_k⁻¹ (Sherman–Morrison) in closed form:
+            # z = z0 + Σ_j c_j S[j+1] (j < k), with (SS_j c_j − Σ_{i<j} (S_j·S_{i+1}) c_i) = S_j·z0, a lower
+            # triangular m×m system on the Gram matrix (a handful of operations instead of one per stored step)
+            live = idx < k
+            diag = jnp.maximum(jnp.diag(Q)[:m], 1e-300)
+            A = jnp.where(live[:, None] & (idx[None, :] < idx[:, None]), -Q[:m, 1:], 0.0)
+            A = A + jnp.diag(jnp.where(live, diag, 1.0))
+            g = jnp.where(live, S[:m] @ z0, 0.0)
+            cj = jax.lax.linalg.triangular_solve(A, g[:, None], left_side=True, lower=True)[:, 0]
+            z = z0 + cj @ S[1:]
+            ss = jnp.maximum(Q[k, k], 1e-300)
+            den = 1.0 - jnp.vdot(s, z) / ss
+            sn = z / jnp.where(den != 0.0, den, 1.0)
+            nsn = finite_norm(sn)
+            ok = (fin & (den != 0.0) & (nsn <= n0) & (big_log_change(yt, sn) <= max_dlog)
+                  & ((k < BROYDEN_PATIENCE) | (nb <= BROYDEN_PROGRESS * n0)))
+            sn = jnp.where(ok, sn, 0.0)
+            S = S.at[k + 1].set(sn)
+            q = S @ sn
+            Q = Q.at[k + 1, :].set(q).at[:, k + 1].set(q)
+            return (jnp.where(fin, yt, yc), jnp.where(fin, rt, rc), yb, rb, nb, S, Q, k + 1, ok & ~done & fin)
 
-        y, r, *_ = jax.lax.while_loop(c_, b_, (y, r, d, nd, jnp.asarray(0), go))
-        return y, r
+        c0 = (y, r, y, r, n0, S, Q, jnp.asarray(0), go)
+        _, _, yb, rb, *_ = jax.lax.while_loop(c_, b_, c0)
+        return yb, rb
 
     def solve(y_init, f_init=None, use_init=None):
         def cond(c):
@@ -257,7 +292,7 @@ def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_d
 
         r0 = Fc(y_init)
         if f_init is not None:
-            y_init, r0 = lagged_chord(y_init, r0, f_init, use_init)
+            y_init, r0 = lagged_broyden(y_init, r0, f_init, use_init)
         extra = (f_init,) if f_init is not None else ()
         y, r, it, stalled, *f_out = jax.lax.while_loop(cond, body,
                                                        (y_init, r0, jnp.asarray(0), jnp.asarray(False), *extra))

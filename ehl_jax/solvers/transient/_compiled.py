@@ -83,6 +83,20 @@ def _report_progress(t):
             bar.update(t - bar.n)
 
 
+def _predictor(y, yp, ypp, dt, h1, h2, wex):
+    """The Newton guess of a step of length dt (s) from the last states y, yp, ypp (steps h1 = t(y) − t(yp),
+    h2 = t(yp) − t(ypp)): the quadratic through the three where both earlier steps are usable (h2 > 0, wex > 0),
+    the line through y and yp (weight wex) where only the last one is, else y."""
+    quad = (h2 > 0) & (wex > 0)
+    H1 = jnp.where(quad, h1, 1.0)
+    H2 = jnp.where(quad, h2, 1.0)
+    h = jnp.minimum(dt, 2.0 * H1)  # the extrapolation's reach is capped as the line's (wex ≤ 2)
+    a = (h + H1) * (h + H1 + H2) / (H1 * (H1 + H2))
+    b = -h * (h + H1 + H2) / (H1 * H2)
+    c = h * (h + H1) / ((H1 + H2) * H2)
+    return jnp.where(quad, a * y + b * yp + c * ypp, y + wex * (y - yp))
+
+
 def _startup(method: str) -> int:
     return STARTUP_STEPS if method == "cn" else 1
 
@@ -132,6 +146,7 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         dt_prev=R["dt_prev"], t_bp=R["t_bp"], startup=R["startup"].astype(jnp.int32), restart=R["restart"] > 0.5,
         at_jump=R["at_jump"] > 0.5, streak=R["streak"].astype(jnp.int32), fail_ref=R["fail_ref"],
         plain=R["plain"] > 0.5, bdf2=R["bdf2"], t_switch=R["t_switch"], lu=R["lu"], has_lu=R["has_lu"],
+        ypp=R["ypp"], dt_pp=R["dt_pp"],
         status=jnp.asarray(RUNNING, jnp.int32),
         y=y0, g=g0, gp=gp0, o=o0, yp=yp0,
         mu_prev=R["mu_prev"], lg_prev=R["lg_prev"], mu_ref=R["mu_ref"],
@@ -172,9 +187,10 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
                         jnp.minimum(dt / jnp.where(S["dt_prev"] > 0, S["dt_prev"], 1.0), 2.0))
         y, g, gp, o, yp = S["y"], S["g"], S["gp"], S["o"], S["yp"]
         tr = Transient(gap_prev=c1 * g + c2 * gp, out_prev=o, dt=dt_eff, theta=th)
+        guess = _predictor(y, yp, S["ypp"], dt, S["dt_prev"], S["dt_pp"], wex)
         # chord steps with the last converged solve's factors first (a fresh Jacobian only where they stop
         # contracting); a failed solve leaves no factors to reuse
-        y1, st, lu1 = _step_solve(model, v1, tr, y + wex * (y - yp), S["lu"], S["has_lu"] > 0.5)
+        y1, st, lu1 = _step_solve(model, v1, tr, guess, S["lu"], S["has_lu"] > 0.5)
         ok = st[0] > 0.5
         again = (~ok) & (wex > 0.0)  # retry this very step from the last state before shrinking it
         sc, g1, o1 = _point_values(model, y1, v1)
@@ -209,8 +225,10 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         xs = dict(dt_eff=dt_eff, c1=c1, c2=c2, theta=th, v=v1, w_ex=wex)
         new["XS"] = {key: S["XS"][key].at[at - 1].set(jnp.asarray(xs[key], f64), mode="drop") for key in XS_KEYS}
         sel = lambda a, b: jnp.where(accept, a, b)  # noqa: E731
-        for key, x in (("y", y1), ("g", g1), ("gp", g), ("o", o1), ("yp", y)):
+        for key, x in (("y", y1), ("g", g1), ("gp", g), ("o", o1), ("yp", y), ("ypp", yp)):
             new[key] = sel(x, S[key])
+        # the interval before a restarting step (a breakpoint, a repaired step) is not extrapolated across
+        new["dt_pp"] = sel(jnp.where(S["restart"], 0.0, S["dt_prev"]), S["dt_pp"])
         new["t"] = sel(t1, t)
         new["j"] = jnp.where(accept, j1, S["j"])
         new["k"] = jnp.where(accept, k1, S["k"])
@@ -222,7 +240,8 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         new["restart"] = jnp.where(accept, code >= 1, jnp.where(failed, True, S["restart"]))
         new["plain"] = again
         new["at_jump"] = jnp.where(accept, code == 2, S["at_jump"])
-        new["lu"] = jax.tree_util.tree_map(lambda a, b: jnp.where(ok, a, b), lu1, S["lu"])
+        # a failed solve's factors are not used (has_lu = 0): no N² select
+        new["lu"] = lu1
         new["has_lu"] = ok.astype(f64)
         new["mu_prev"] = sel(mu, S["mu_prev"])
         new["lg_prev"] = sel(lg, S["lg_prev"])
@@ -358,7 +377,7 @@ def march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max
 
 
 RESUME_KEYS = ("t", "j", "dt_try", "dt_prev", "t_bp", "startup", "restart", "at_jump", "streak", "fail_ref",
-               "plain", "bdf2", "t_switch", "mu_prev", "lg_prev", "mu_ref", "has_lu")
+               "plain", "bdf2", "t_switch", "mu_prev", "lg_prev", "mu_ref", "has_lu", "dt_pp")
 
 #: zeros shaped as the step factorisation, per (numerics, state length): the march's "no factors yet"
 _NO_FACTORS: dict = {}
@@ -386,22 +405,23 @@ def no_factors(case, tab, ell, y0, g0, o0, num):
     return jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), _NO_FACTORS[key])
 
 
-def start(ctrl, sc0, codes, lu0) -> dict:
+def start(ctrl, sc0, codes, lu0, y0) -> dict:
     """The step control's state at the start of a run (t0 = ctrl["t0"], the first node done); ``lu0``:
-    :func:`no_factors` of the run. (One small program: eagerly, each scalar operation compiles or loads its own.)"""
-    return _start(ctrl, sc0, float(codes[0] % 4 == 2), lu0)
+    :func:`no_factors` of the run, ``y0`` its state. (One small program: eagerly, each scalar operation compiles or
+    loads its own.)"""
+    return _start(ctrl, sc0, float(codes[0] % 4 == 2), lu0, y0)
 
 
 @jax.jit
-def _start(ctrl, sc0, at_jump, lu0) -> dict:
+def _start(ctrl, sc0, at_jump, lu0, y0) -> dict:
     f = lambda x: jax.lax.stop_gradient(jnp.asarray(x, jnp.float64))  # noqa: E731
     return dict(t=f(ctrl["t0"]), j=f(1.0), dt_try=f(jnp.inf), dt_prev=f(ctrl["dt_prev"]), t_bp=f(ctrl["t0"]),
                 startup=f(ctrl["startup"]), restart=f(ctrl["restart"]), at_jump=f(at_jump),
                 streak=f(0.0), fail_ref=f(0.0), plain=f(0.0), bdf2=f(ctrl["bdf2"]), t_switch=f(jnp.nan),
                 mu_prev=f(sc0["mu"]),
                 lg_prev=f(jnp.log(jnp.maximum(sc0["min_gap"], ctrl["gap_floor"]))),
-                mu_ref=f(jnp.maximum(jnp.abs(sc0["mu"]), ctrl["mu_ref"])), has_lu=f(0.0),
-                lu=jax.lax.stop_gradient(lu0))
+                mu_ref=f(jnp.maximum(jnp.abs(sc0["mu"]), ctrl["mu_ref"])), has_lu=f(0.0), dt_pp=f(0.0),
+                lu=jax.lax.stop_gradient(lu0), ypp=f(y0))
 
 
 def resume_of(S) -> dict:
@@ -409,6 +429,7 @@ def resume_of(S) -> dict:
     Jacobian, so that where a call ends does not change the steps)."""
     R = {k: jax.lax.stop_gradient(jnp.asarray(S[k], jnp.float64)) for k in RESUME_KEYS}
     R["lu"] = jax.lax.stop_gradient(S["lu"])
+    R["ypp"] = jax.lax.stop_gradient(S["ypp"])
     return R
 
 

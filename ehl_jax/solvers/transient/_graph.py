@@ -204,7 +204,7 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     ctrl["limit"] = jnp.asarray(float(min(limit, size, per_call)), jnp.float64)
     ctrl["k_run"] = jnp.zeros((), jnp.float64)
     lu0 = no_factors(case, tab, ell, y0, g0, o0, num)
-    carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p, lu0)
+    carry, sc_k, resume = (y0, g0, g0, o0, y0), sc0, start(ctrl, sc0, codes_p, lu0, y0)
     kin_g = canonical(kin)  # one compiled program for every kinematics of the canonical form
     nodes_j, codes_j = jax.device_put(nodes_p), jax.device_put(codes_p)  # (jnp.asarray compiles a copy program)
     parts, total, stopped = [], 0, None
@@ -381,7 +381,7 @@ def _error_estimate(result, case, tab, ell, num, kin, method, ctrl, nodes_p, siz
              limit=float(size))
     w = {k: jnp.asarray(x, jnp.float64) for k, x in w.items()}
     S2 = march(case, tab, ell, (ya, ga, gp, oa, yp), sc_a, canonical(kin), jax.device_put(nodes_w),
-               jax.device_put(codes_w), w, start(w, sc_a, codes_w, no_factors(case, tab, ell, ya, ga, oa, num)), num,
+               jax.device_put(codes_w), w, start(w, sc_a, codes_w, no_factors(case, tab, ell, ya, ga, oa, num), ya), num,
                size)
     S2 = jax.device_get(S2)
     if int(S2["status"]) != DONE:
