@@ -9,6 +9,7 @@ lightly loaded ones (pressure zone set by √(2R h)).
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 
 from .. import _config  # noqa: F401
@@ -82,8 +83,10 @@ class Grid(eqx.Module):
     ell: jnp.ndarray
 
 
+@jax.jit
 def length_scale(case, speed):
-    """ℓ = (a² + 2R h_hd)^½ with h_hd = 2.45 η|v|R/w (Martin's rigid film at mean speed |v|/2), m."""
+    """ℓ = (a² + 2R h_hd)^½ with h_hd = 2.45 η|v|R/w (Martin's rigid film at mean speed |v|/2), m. (One small
+    program: called eagerly, each operation would compile one of its own.)"""
     a2 = 4.0 * case.load * case.radius / (jnp.pi * case.e_star)
     h_hd = 2.45 * case.viscosity * jnp.abs(speed) * case.radius / case.load
     return jnp.sqrt(a2 + 2.0 * case.radius * h_hd)

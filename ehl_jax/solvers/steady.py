@@ -302,7 +302,10 @@ def difficulty(case, speed, first: bool = False) -> tuple[str, str]:
 def _warn_validity(case) -> None:
     """A :class:`~ehl_jax.errors.ValidityWarning` where the mean-field model is stretched: roughness taller than the
     Hertz half-width (a contact of a few asperities)."""
-    h, a = float(case.h_rms), float(case.hertz_half_width)
+    # from host floats: the derived quantities of a case of float64 arrays would be eager JAX operations, each
+    # compiling a program of its own in a fresh process (~30 ms each)
+    c = jax.tree_util.tree_map(lambda x: float(x) if isinstance(x, jax.Array) and x.ndim == 0 else x, case)
+    h, a = float(c.h_rms), float(c.hertz_half_width)
     if h > a:
         import warnings
 
@@ -355,7 +358,8 @@ def _anonymous(case):
     arrays and the others Python floats) share one compiled solver."""
     case = dataclasses.replace(case, name="", psd=SHAPE_IN_TABLES)
     return jax.tree_util.tree_map(
-        lambda x: jnp.asarray(x, dtype=jnp.float64) if isinstance(x, (float, int)) and not isinstance(x, bool) else x,
+        # (a numpy float64 is put on the device as it is; a Python float would compile a conversion program)
+        lambda x: jnp.asarray(np.float64(x)) if isinstance(x, (float, int)) and not isinstance(x, bool) else x,
         case)
 
 

@@ -128,7 +128,10 @@ def _speed_fn(kin: Kinematics):
 def _speed_range(kin: Kinematics, t_end: float) -> float:
     ts = np.unique(np.concatenate([np.linspace(0.0, t_end, 4001), kin.breakpoints(t_end)]))
     with jax.ensure_compile_time_eval():  # concrete kinematics, also while a caller's jax.jit traces
-        v = np.asarray(kin.v(jnp.asarray(ts)), dtype=float)
+        try:  # one small program (eagerly, each operation of v(t) would compile one of its own)
+            v = np.asarray(jax.jit(kin.v)(jnp.asarray(ts)), dtype=float)
+        except Exception:  # noqa: BLE001 - a speed history JAX cannot trace: evaluated eagerly
+            v = np.asarray(kin.v(jnp.asarray(ts)), dtype=float)
     if not np.all(np.isfinite(v)):
         k = int(np.flatnonzero(~np.isfinite(v))[0])
         raise ParameterError("kinematics", f"v({ts[k]:g} s) = {v[k]}", "m/s", "finite speeds")
