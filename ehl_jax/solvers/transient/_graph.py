@@ -186,7 +186,8 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
         adapt=0.0 if (given or not adapt) else 1.0,
         bdf2=1.0 if method == "bdf2" else 0.0, theta=1.0 if method == "bdf2" else float(th),
         startup_n=float(_startup(method)),
-        gap_floor=GAP_FLOOR * (case.h_rms if traced else float(case.h_rms)), mu_ref=MU_FLOOR, dt_prev=0.0, startup=float(_startup(method)),
+        gap_floor=GAP_FLOOR * (case.h_rms if isinstance(case.h_rms, jax.core.Tracer) else float(case.h_rms)),
+        mu_ref=MU_FLOOR, dt_prev=0.0, startup=float(_startup(method)),
         restart=1.0, limit=float(min(limit, size)),
     )
     if case.drive == "spring" and not given:  # traced drive fields too (jax.jit, jax.vmap over k or m)
