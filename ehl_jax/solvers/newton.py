@@ -41,7 +41,7 @@ STALL_FACTOR = 10.0
 #: Broyden steps at most from the factors of an earlier solve (``newton_solve(..., factors=)``): B₀ is that
 #: Jacobian, and each step's rank-one update learns where the new problem's Jacobian differs from it. A film front
 #: crossing a cell changes a few Reynolds rows; chord steps with the old factors then stall (contraction 0.75),
-#: while Broyden's method converges superlinearly in that low-rank difference (seed Fig. 9: ~10 steps to 1e-11)
+#: while Broyden's method learns that low-rank difference (seed Fig. 9 at t ≈ 0.2 s: 7–10 steps to ~5e-12)
 LAGGED_BROYDEN = 12
 #: after this many Broyden steps, their best iterate must have cut the merit ‖B₀⁻¹F‖ to BROYDEN_PROGRESS of the
 #: first correction's size, else Newton takes over (a diverging or wandering sequence is not run to the cap)

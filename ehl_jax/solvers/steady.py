@@ -61,7 +61,7 @@ def solve_state(model: Model, v, guess, tr: Transient | None = None, max_iter=No
     """Newton solve of the line-contact system at speed v (m/s), steady or (with ``tr``) one θ-method step;
     differentiable in the model's case, v and tr by the implicit function theorem. ``max_iter`` (may be traced)
     overrides ``Numerics.max_iter``; ``retry_from``: a second guess, solved from where the first fails;
-    ``factors``/``use_factors``: an earlier solve's factorisation for chord steps before the first Jacobian (then
+    ``factors``/``use_factors``: an earlier solve's factorisation for Broyden steps before the first Jacobian (then
     the factors of the last Jacobian are returned too; see :func:`~ehl_jax.solvers.newton.newton_solve`)."""
     num = model.num
     return newton_solve(_residual, guess, (model, v, tr), tol=num.tol,

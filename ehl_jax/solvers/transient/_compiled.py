@@ -188,8 +188,8 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
         y, g, gp, o, yp = S["y"], S["g"], S["gp"], S["o"], S["yp"]
         tr = Transient(gap_prev=c1 * g + c2 * gp, out_prev=o, dt=dt_eff, theta=th)
         guess = _predictor(y, yp, S["ypp"], dt, S["dt_prev"], S["dt_pp"], wex)
-        # chord steps with the last converged solve's factors first (a fresh Jacobian only where they stop
-        # contracting); a failed solve leaves no factors to reuse
+        # Broyden steps from the last solve's factors first (a fresh Jacobian only where they stop making
+        # progress); a failed solve leaves no factors to reuse
         y1, st, lu1 = _step_solve(model, v1, tr, guess, S["lu"], S["has_lu"] > 0.5)
         ok = st[0] > 0.5
         again = (~ok) & (wex > 0.0)  # retry this very step from the last state before shrinking it

@@ -40,7 +40,7 @@ def _step_solve(model, v, tr, guess, factors=None, use_factors=None):
     """One implicit step: y* with F(y*; model, v, tr) = 0, and the status as floats [converged, iterations,
     residual]. Differentiated implicitly (:func:`ehl_jax.solvers.newton.newton_solve`: the tangent system is
     solved with the same Schur factorisation as the Newton steps; reverse mode transposes it). With ``factors``
-    (an earlier step's factorisation, used where ``use_factors``): chord steps with them first, and the factors
+    (an earlier step's factorisation, used where ``use_factors``): Broyden steps from them first, and the factors
     of the step's last Jacobian are returned as well."""
     solve = _drive.solve_step if _drive.is_driven(model, guess) else solve_state  # driven: v is the drive's speed
     out = solve(model, v, jax.lax.stop_gradient(guess), tr, factors=factors, use_factors=use_factors)
