@@ -330,3 +330,23 @@ def test_figures_are_drawn_without_mathtext(tmp_path, monkeypatch):
     _assert_png(plot_stribeck([("default", res)], tmp_path / "s.png"))
     f = _PlainLogFormatter()
     assert [f._num_to_string(x, 1e-3, 1e3) for x in (0.01, 1.0, 100.0, 2e-3)] == ["10⁻²", "10⁰", "10²", "2×10⁻³"]
+
+
+@pytest.mark.parametrize("preset", [None, "2"])
+def test_the_program_loads_scipys_blas_with_one_thread_unless_the_user_set_it(preset):
+    """``main()`` run as the program (no argv) sets OPENBLAS_NUM_THREADS=1 before scipy loads its OpenBLAS (the
+    LAPACK behind jax's CPU LU), so the solvers need no threadpoolctl scan; a user's own value is kept."""
+    import os
+
+    code = ("import sys; sys.argv = ['ehl-jax', 'presets']; from ehl_jax import cli; cli.main(); "
+            "import scipy.linalg; from threadpoolctl import threadpool_info; "
+            "import os; print(os.environ['OPENBLAS_NUM_THREADS'], "
+            "[i['num_threads'] for i in threadpool_info() if 'libscipy_openblas-' in i['filepath']])")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if preset is not None:
+        env["OPENBLAS_NUM_THREADS"] = preset
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120,
+                         check=True).stdout.strip().splitlines()[-1]
+    value, threads = out.split(" ", 1)
+    assert value == (preset or "1")
+    assert set(json.loads(threads)) <= {int(preset or 1)}  # scipy's own OpenBLAS (none on other BLAS builds)

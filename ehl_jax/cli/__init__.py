@@ -39,6 +39,7 @@ subcommand: a module with ``configure(parser)`` (adds the arguments) and ``run(a
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -136,8 +137,21 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
     return parser
 
 
+def _one_blas_thread() -> None:
+    """The program's process runs the solvers' small LUs only: scipy's OpenBLAS (the LAPACK behind jax's CPU LU) is
+    loaded with one thread, so :func:`~ehl_jax.solvers.transient.single_thread_blas` needs no threadpoolctl scan of
+    the process's shared libraries (~0.25 s of each command). Only before scipy is loaded, and never over the
+    user's own ``OPENBLAS_NUM_THREADS``."""
+    if "OPENBLAS_NUM_THREADS" not in os.environ and not any(m == "scipy" or m.startswith("scipy.")
+                                                            for m in sys.modules):
+        os.environ["OPENBLAS_NUM_THREADS"] = "1"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line with ``argv`` (default ``sys.argv[1:]``); returns the exit status."""
+    """Run the command line with ``argv`` (default ``sys.argv[1:]``: run as the program, whose BLAS then has one
+    thread, :func:`_one_blas_thread`); returns the exit status."""
+    if argv is None:
+        _one_blas_thread()
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:
