@@ -59,14 +59,6 @@ def _in_loop(fn, *args):
     return min(ts), float(np.median(ts))
 
 
-def _trsm(f_lu, b):
-    tri = jax.lax.linalg.triangular_solve
-    lu, iperm = f_lu
-    x = tri(lu, b[:, None], left_side=True, lower=False, transpose_a=True)
-    x = tri(lu, x, left_side=True, lower=True, unit_diagonal=True, transpose_a=True)
-    return x[iperm, 0]
-
-
 def bench(cells: int):
     p = tp.get("fig9-sinus-1um")
     case = p.load_case()
@@ -85,9 +77,8 @@ def bench(cells: int):
     f = factor(y)
     n1 = cells + 1
     A = jnp.asarray(np.random.default_rng(0).standard_normal((n1, n1)) + n1 * np.eye(n1))
-    lu, _, perm = jax.lax.linalg.lu(A)
-    f_lu = (lu, jnp.argsort(perm))
     f_blk = _lu_factors(A)
+    f_lu = dict(lu=jax.lax.linalg.lu(A)[0], iperm=f_blk["iperm"])  # the unblocked path of _lu_solve_t
     b = jnp.asarray(np.random.default_rng(1).standard_normal(n1))
     rows = []
     for what, fn, args in (
@@ -95,7 +86,7 @@ def bench(cells: int):
         ("factorisation (blocks, assembly, LU, panels)", lambda y: _step_linear_solver(model, y, v, tr)[0](y), (y,)),
         ("linear solve (elastic elimination)", lambda y, f: solve(f, y), (y, f)),
         ("LU of the reduced matrix alone", lambda a: jax.lax.linalg.lu(a), (A,)),
-        ("triangular solves: trsm on the whole triangles", lambda b, f: _trsm(f, b), (b, f_lu)),
+        ("triangular solves: trsm on the whole triangles", lambda b, f: _lu_solve_t(f, b), (b, f_lu)),
         ("triangular solves: blocked (the library's)", lambda b, f: _lu_solve_t(f, b), (b, f_blk)),
     ):
         with single_thread_blas():
