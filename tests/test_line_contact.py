@@ -129,6 +129,21 @@ def test_chks_and_fischer_burmeister_give_the_same_stribeck_curve():
     assert np.max(np.abs(sl_a - sl_b)) < 1e-7
 
 
+def test_the_cavitation_floor_of_a_guess_raises_negative_fluid_pressures_to_zero_and_nothing_else():
+    """``Model.cavitation_floor``: every root has P > 0 (the NCP functions vanish only where p·R = ε², p, R ≥ 0), so a
+    guess's negative fluid pressures are raised to 0; ln π, u0 and the entries after the film state (a driven
+    state's) are left as they are."""
+    ct = CaseTables(table_for(CASE), CASE)
+    m = Model.build(ct, 1e-3, ej.Numerics(n_cells=24))
+    rng = np.random.default_rng(5)
+    y = jnp.asarray(rng.standard_normal(2 * 24 + 1 + 2))  # film state and two drive entries
+    out = np.asarray(m.cavitation_floor(y))
+    y = np.asarray(y)
+    np.testing.assert_array_equal(out[24:48], np.maximum(y[24:48], 0.0))
+    np.testing.assert_array_equal(np.delete(out, np.s_[24:48]), np.delete(y, np.s_[24:48]))
+    assert np.any(y[24:48] < 0)
+
+
 @pytest.mark.parametrize("n", [97, 161, 321, 641])
 def test_blocked_lu_solve_matches_a_dense_solve_and_its_transpose(n):
     """The reduced system's solve with the LU factors cut into blocks (:func:`tri_blocks`: 1, 2, 4 and 8 blocks at

@@ -232,6 +232,14 @@ class Model(eqx.Module):
         return jnp.stack([jnp.max(jnp.abs(r[:n])), jnp.max(jnp.abs(r[n : 2 * n])), jnp.abs(r[2 * n])])
 
     # -- initial guesses --------------------------------------------------------------------------------------
+    def cavitation_floor(self, y):
+        """``y`` with its fluid pressures floored at zero: for an extrapolated guess (a time step's
+        predictor). A cavitated cell's pressure is ~0 (P·R = ε²); extrapolated below zero it starts Newton on the
+        wrong branch of the complementarity, and where a cavitation front sweeps the far field after a speed
+        reversal (pressures of 1e-8…1e-5 p_ref) Newton then needs damped iterations to bring each cell back."""
+        n = self.n
+        return y.at[n : 2 * n].set(jnp.maximum(y[n : 2 * n], 0.0))
+
     def dry_guess(self):
         """Rough-Hertz start: Hertz pressure inside |x| < a, the Hertz gap outside (spec §2.3, §16 item 8)."""
         ct, c = self.ct, self.ct.case

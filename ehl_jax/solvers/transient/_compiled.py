@@ -187,7 +187,7 @@ def _march_impl(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, *,
                         jnp.minimum(dt / jnp.where(S["dt_prev"] > 0, S["dt_prev"], 1.0), 2.0))
         y, g, gp, o, yp = S["y"], S["g"], S["gp"], S["o"], S["yp"]
         tr = Transient(gap_prev=c1 * g + c2 * gp, out_prev=o, dt=dt_eff, theta=th)
-        guess = _predictor(y, yp, S["ypp"], dt, S["dt_prev"], S["dt_pp"], wex)
+        guess = model.cavitation_floor(_predictor(y, yp, S["ypp"], dt, S["dt_prev"], S["dt_pp"], wex))
         # Broyden steps from the last solve's factors first (a fresh Jacobian only where they stop making
         # progress); a failed solve leaves no factors to reuse
         y1, st, lu1 = _step_solve(model, v1, tr, guess, S["lu"], S["has_lu"] > 0.5)

@@ -162,7 +162,7 @@ def _chunk(case, tab, ell, carry, xs, num):
     def do(carry, x):
         y, g, g_prev, o, y_prev, failed = carry
         tr = Transient(gap_prev=x["c1"] * g + x["c2"] * g_prev, out_prev=o, dt=x["dt_eff"], theta=x["theta"])
-        guess = y + x["w_ex"] * (y - y_prev)
+        guess = model.cavitation_floor(y + x["w_ex"] * (y - y_prev))
         y1, st = _step_solve(model, x["v"], tr, guess)
         # an extrapolated guess can overshoot a moving front (a film invading a closed contact): then the last state
         y1, st = jax.lax.cond((st[0] > 0.5) | (x["w_ex"] == 0.0), lambda: (y1, st),
