@@ -189,7 +189,34 @@ def exported(static_argnames=()):
 
             _compile_in_background(key, fetch, f"ehl_jax-prefetch-{fn.__qualname__}")
 
+        def shapes(*args, **kwargs):
+            """The output's shapes and dtypes (``jax.ShapeDtypeStruct`` leaves) for arguments of these shapes and
+            dtypes (arrays, tracers or ``jax.ShapeDtypeStruct``), from the export (loaded, or exported and saved
+            now) instead of a trace; None where disabled or not exportable."""
+            if not enabled():
+                return None
+
+            def spec(x):
+                if isinstance(x, (jax.core.Tracer, jax.Array, jax.ShapeDtypeStruct)):
+                    a = jax.typeof(x) if not isinstance(x, jax.ShapeDtypeStruct) else x
+                    return jax.ShapeDtypeStruct(a.shape, a.dtype, weak_type=a.weak_type)
+                return x
+
+            bound = sig.bind(*args, **kwargs)
+            named = {k: v if k in static_argnames else jax.tree_util.tree_map(spec, v)
+                     for k, v in bound.arguments.items()}
+            leaves, treedef, statics, specs, key = _parts((), named)
+            if leaves is None:
+                return None
+            entry = _entry(treedef, specs, statics, key)
+            if entry is None:
+                return None
+            exp, out_tree = entry
+            return jax.tree_util.tree_unflatten(
+                out_tree, [jax.ShapeDtypeStruct(a.shape, a.dtype, weak_type=a.weak_type) for a in exp.out_avals])
+
         call.jitted = jitted
+        call.shapes = shapes
         call.prepare = prepare
         call.prefetch = prefetch
         return call

@@ -15,6 +15,7 @@ from ehl_jax import _programs
 
 SCRIPT = r"""
 import json
+import jax
 import jax.numpy as jnp
 from ehl_jax import _programs
 
@@ -23,8 +24,17 @@ def poly(x, c, n):
     return {"y": sum(c[k] * x**k for k in range(n)), "dy": sum(k * c[k] * x ** (k - 1) for k in range(1, n))}
 
 out = poly(jnp.linspace(0.0, 1.0, 5), jnp.arange(1.0, 5.0), n=4)
+shapes = []  # the output's shapes for tracer arguments, from the same export (no trace of poly)
+
+
+def probe(x):
+    shapes.append(list(poly.shapes(x, jnp.arange(1.0, 5.0), n=4)["dy"].shape))
+    return x
+
+
+jax.jit(probe)(jnp.linspace(0.0, 1.0, 5))
 print(json.dumps(dict(y=out["y"].tolist(), dy=out["dy"].tolist(), memo=len(_programs._MEMO),
-                      exported=sorted(_programs.EXPORTED))))
+                      exported=sorted(_programs.EXPORTED), shapes=shapes)))
 """
 
 
@@ -42,8 +52,10 @@ def test_a_fresh_process_reuses_the_export_and_a_damaged_entry_is_rebuilt(tmp_pa
     np.testing.assert_allclose(first["dy"], 2 + 6 * x + 12 * x**2, rtol=1e-15)
     files = sorted((tmp_path / "programs").glob("*.pkl"))
     assert len(files) == 1 and len(first["exported"]) == 1  # exported (traced) in the first process
+    assert first["shapes"] == [[5]]  # fn.shapes of tracers: the export's output shapes
     second = _run(env)
     assert second["exported"] == [] and second["memo"] == 1  # loaded, not traced
+    assert second["shapes"] == [[5]]
     assert second["y"] == first["y"] and second["dy"] == first["dy"]
     files[0].write_bytes(b"not a program")
     third = _run(env)
@@ -81,6 +93,59 @@ def test_exported_transient_march_gives_the_jitted_numbers(monkeypatch, tmp_path
     assert exp.steps == plain.steps
     np.testing.assert_allclose(np.asarray(exp.mu), np.asarray(plain.mu), rtol=1e-10)
     np.testing.assert_allclose(np.asarray(exp.min_gap), np.asarray(plain.min_gap), rtol=1e-10)
+
+
+GRADIENT_SCRIPT = r"""
+import json, sys
+import jax.numpy as jnp
+import ehl_jax as ej
+from ehl_jax import _programs
+from ehl_jax.solvers.transient import _compiled, _graph, _scheme
+
+case, num, kin = ej.Case.preset("default"), ej.Numerics(n_cells=80), ej.Sinus(amplitude=0.5, frequency=1.0)
+r0 = ej.transient(case, kin, 0.02, numerics=num, progress=False, error_check=False)
+
+
+def mean_mu(c):
+    r = ej.transient(c, kin, 0.02, numerics=num, time_grid=r0.time_grid, length_scale=r0.ell, progress=False,
+                     error_check=False)
+    return jnp.mean(r.mu)
+
+
+n0 = len(_programs.EXPORTED)
+val, g = ej.value_and_grad(mean_mu, case, ("tau_contact", "viscosity", "h_rms"))
+# the jitted (tracing) versions of the programs a reverse-mode run uses: never called where the exports serve
+jitted = dict(march=_compiled._march, cotangents=_compiled._cotangents_flat.jitted, dry=_graph._dry_state.jitted,
+              dry_vjp=_graph._dry_state_vjp.jitted, point=_scheme._point.jitted,
+              point_vjp=_scheme._point_vjp.jitted, no_factors=_compiled._factor_zeros.jitted)
+print(json.dumps(dict(val=float(val), g={k: float(v) for k, v in g.items()},
+                      traced={k: f._cache_size() for k, f in jitted.items()},
+                      exported_by_gradient=len(_programs.EXPORTED) - n0)))
+"""
+
+
+@pytest.mark.slow  # three processes that each compile a transient's march and its adjoint, ~2 min
+def test_a_fresh_process_differentiates_a_transient_on_exported_programs(tmp_path):
+    """Reverse mode of a transient in a fresh process: the march, its adjoint, the dry start (its implicit-function
+    adjoint) and the point values run from their exports, nothing is traced; the gradient is the one of the
+    jitted programs (``EHL_JAX_EXPORT=0``)."""
+
+    def run(export):
+        env = dict(os.environ, EHL_JAX_CACHE=str(tmp_path), EHL_JAX_EXPORT=export)
+        p = subprocess.run([sys.executable, "-c", GRADIENT_SCRIPT], env=env, capture_output=True, text=True,
+                           timeout=900)
+        assert p.returncode == 0, p.stderr[-3000:]
+        return json.loads(p.stdout.strip().splitlines()[-1])
+
+    first, second, plain = run("1"), run("1"), run("0")
+    assert first["exported_by_gradient"] > 0 and second["exported_by_gradient"] == 0
+    assert all(n == 0 for n in first["traced"].values()), first["traced"]
+    assert all(n == 0 for n in second["traced"].values()), second["traced"]
+    assert plain["traced"]["march"] > 0  # the jitted path, for comparison
+    assert second["val"] == first["val"] and second["g"] == first["g"]
+    assert plain["val"] == pytest.approx(first["val"], rel=1e-12)
+    for k, v in plain["g"].items():
+        assert first["g"][k] == pytest.approx(v, rel=1e-9), k
 
 
 PREPARE_SCRIPT = r"""

@@ -299,8 +299,11 @@ def _march_diff(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, nu
 
 
 def _march_fwd(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num, max_steps, progress=False):
-    S = _march(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps,
-               progress=progress)
+    # the primal values are concrete under an eager jax.vjp: the exported program (the plain run's, already
+    # compiled in this process or cached on disk) instead of tracing and compiling the march again
+    run = _march if progress else _march_exported
+    S = run(case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, num=num, max_steps=max_steps,
+            progress=progress)
     return S, (case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, S)
 
 
@@ -321,8 +324,23 @@ def _march_bwd(num, max_steps, progress, resid, cot):
     return case_bar, tab_b, ell_b, carry_bar, sc0_bar, kin_b, nodes_b, codes_b, ctrl_b, resume_b
 
 
-@partial(jax.jit, static_argnames=("num", "max_steps"))
 def _cotangents(case, tab, ell, carry0, sc0, S, cot, rest, *, num, max_steps):
+    """(case, carry0, sc0, rest) cotangents of the march (``rest``: the inputs that are not differentiated)."""
+    case_leaves, carry_bar, sc0_bar = _cotangents_flat(case, tab, ell, carry0, sc0, S, cot, num=num,
+                                                       max_steps=max_steps)
+
+    def zero(x):  # the other inputs are not differentiated: zeros (None for integer leaves: float0 outside)
+        x = jnp.asarray(x)
+        return jnp.zeros_like(x) if jnp.issubdtype(x.dtype, jnp.inexact) else None
+
+    case_bar = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), case_leaves)
+    return case_bar, carry_bar, sc0_bar, jax.tree_util.tree_map(zero, rest)
+
+
+@exported(static_argnames=("num", "max_steps"))
+def _cotangents_flat(case, tab, ell, carry0, sc0, S, cot, *, num, max_steps):
+    """The adjoint as an exported program (a fresh process neither traces nor lowers it); the case's cotangents
+    as the leaves of its pytree (the output's structure is pickled with the export: plain containers only)."""
     M, k = max_steps, S["k"]
 
     def dense(x, like):
@@ -350,12 +368,7 @@ def _cotangents(case, tab, ell, carry0, sc0, S, cot, rest, *, num, max_steps):
     carry_bar[1] = carry_bar[1] + c_g[0]
     carry_bar[3] = carry_bar[3] + c_o[0]
     sc0_bar = {key: (c_sc[key][0] if key in c_sc else jnp.zeros_like(x)) for key, x in sc0.items()}
-
-    def zero(x):  # the other inputs are not differentiated: zeros (None for integer leaves: float0 outside)
-        x = jnp.asarray(x)
-        return jnp.zeros_like(x) if jnp.issubdtype(x.dtype, jnp.inexact) else None
-
-    return case_bar, tuple(carry_bar), sc0_bar, jax.tree_util.tree_map(zero, rest)
+    return tuple(jax.tree_util.tree_leaves(case_bar)), tuple(carry_bar), sc0_bar
 
 
 _march_diff.defvjp(_march_fwd, _march_bwd)
@@ -401,7 +414,9 @@ def no_factors(case, tab, ell, y0, g0, o0, num):
         return _factor_zeros(*args, num=num)
     key = (num, y0.shape)
     if key not in _NO_FACTORS:
-        _NO_FACTORS[key] = jax.eval_shape(partial(_factor_zeros_impl, num=num), *args)
+        # from the export's output shapes (loaded from the cache folder: no trace of the factorisation)
+        _NO_FACTORS[key] = _factor_zeros.shapes(*args, num=num) or jax.eval_shape(
+            partial(_factor_zeros_impl, num=num), *args)
     return jax.tree_util.tree_map(lambda a: jnp.zeros(a.shape, a.dtype), _NO_FACTORS[key])
 
 

@@ -7,6 +7,7 @@ import math
 import sys
 import time as _time
 import warnings
+from functools import partial
 
 import equinox as eqx
 import jax
@@ -50,7 +51,7 @@ from ._grid import (
     squeeze_time_traced,
 )
 from ._results import TransientResult, TransientState
-from ._scheme import _dry_guess, _film_state, _point, _step_solve, with_drive
+from ._scheme import _dry_guess, _film_state, _point, _step_solve, point_reverse, with_drive, zero_cotangent
 from ._start import (
     _check_state_shape,
     _film_length_scale,
@@ -72,16 +73,66 @@ def _dry_state(case, tab, ell, num):
     """The dry steady state (v = 0, all load on the asperities): one implicit step of 'infinite' length from the
     rough-Hertz guess; (y, converged). (Its own small program: the Python driver's chunk is not compiled for it;
     exported, so a fresh process does not trace its Newton solve.)"""
-    from ...line_contact.model import Transient
-    from ._grid import DT_DRY
     from ._scheme import _model
 
     model = _model(case, tab, ell, num)
     guess = _dry_guess(case, tab, ell, num)
-    g = model.fields(guess, friction=False)["gap"]
-    tr = Transient(gap_prev=g, out_prev=jnp.zeros(num.n_cells), dt=_f64(DT_DRY), theta=_f64(1.0))
-    y, st = _step_solve(model, _f64(0.0), tr, guess)
+    y, st = _step_solve(model, _f64(0.0), _dry_tr(model, case, tab, ell, num), guess)
     return y, st[0] > 0.5
+
+
+def _dry_tr(model, case, tab, ell, num):
+    """The step data of the dry state's implicit step, from the rough-Hertz guess."""
+    from ...line_contact.model import Transient
+    from ._grid import DT_DRY
+
+    g = model.fields(_dry_guess(case, tab, ell, num), friction=False)["gap"]
+    return Transient(gap_prev=g, out_prev=jnp.zeros(num.n_cells), dt=_f64(DT_DRY), theta=_f64(1.0))
+
+
+@partial(jax.custom_vjp, nondiff_argnums=(3,))
+def dry_state_reverse(case, tab, ell, num):
+    """:func:`_dry_state` for reverse mode only (``jax.grad``, ``jax.vjp``; not ``jax.jvp``): under an eager
+    ``jax.vjp`` the primal runs the exported program, and the cotangents are the implicit function theorem's,
+    λ = J⁻ᵀȳ at the dry state and case̅ = −(∂F/∂case)ᵀλ (an exported program): neither Newton's loop nor its
+    tangent solve is traced. The tables and ℓ are not differentiated."""
+    return _dry_state(case, tab, ell, num)
+
+
+def _dry_state_reverse_fwd(case, tab, ell, num):
+    y, ok = _dry_state(case, tab, ell, num)
+    return (y, ok), (case, tab, ell, y)
+
+
+def _dry_state_reverse_bwd(num, res, cot):
+    case, tab, ell, y = res
+    case_leaves = _dry_state_vjp(case, tab, ell, y, cot[0], num=num)
+    case_bar = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), case_leaves)
+    return case_bar, jax.tree_util.tree_map(zero_cotangent, tab), zero_cotangent(ell)
+
+
+dry_state_reverse.defvjp(_dry_state_reverse_fwd, _dry_state_reverse_bwd)
+
+
+@exported(static_argnames=("num",))
+def _dry_state_vjp(case, tab, ell, y, y_bar, num):
+    """The case's cotangents (the leaves of its pytree) of the dry state y for its cotangent ``y_bar``."""
+    from ._scheme import _model, _step_linear_solver, _step_residual
+
+    v = _f64(0.0)
+    model = _model(case, tab, ell, num)
+    tr = _dry_tr(model, case, tab, ell, num)
+    factor, solve = _step_linear_solver(model, y, v, tr)
+    f = factor(y)
+    (lam,) = jax.linear_transpose(lambda b: solve(f, b), y_bar)(y_bar)
+
+    def F(c):
+        m = _model(c, tab, ell, num)
+        return _step_residual(m, y, v, _dry_tr(m, c, tab, ell, num))
+
+    _, pullback = jax.vjp(F, case)
+    (case_bar,) = pullback(-lam)
+    return tuple(jax.tree_util.tree_leaves(case_bar))
 
 
 @jax.jit
@@ -102,7 +153,7 @@ def _initial_traced(case, tab, ell, num, initial, kin):
     if isinstance(initial, str):
         if initial != "dry":
             raise ParameterError("initial", initial, "", "'dry', h0 in m or a state vector inside jax.jit")
-        y, ok = _dry_state(case, tab, ell, num)
+        y, ok = dry_state_reverse(case, tab, ell, num)
         y = eqx.error_if(y, ~ok, "ehl_jax.transient: the dry initial state (v = 0) did not converge inside jax.jit "
                                  "(run the case outside jax.jit for the fallback and the residuals)")
         return y, 0.0
@@ -153,14 +204,14 @@ def transient_graph(case, tab, kin, t_end, initial, method, th, dt_scale, adapt,
     if traced:
         y0, v0 = _initial_traced(case, tab, ell, num, initial, kin)
     elif isinstance(initial, str) and initial == "dry":
-        y0, ok = _dry_state(case, tab, ell, num)
+        y0, ok = dry_state_reverse(case, tab, ell, num)
         v0 = 0.0
         if not bool(_np(ok)):  # the Python driver's start, with the steady solver's fallback
             y0, v0 = _initial_state(case, tab, ell, num, initial, kin)
     else:
         y0, v0 = _initial_state(case, tab, ell, num, initial, kin)
     y0 = with_drive(case, tab, ell, y0, v0, num)
-    sc0, g0, o0, _ = _point(case, tab, ell, y0, _f64(v0), num)
+    sc0, g0, o0, _ = point_reverse(case, tab, ell, y0, _f64(v0), num)
 
     # nodes: breakpoints, snapshot times and t_end (the march chooses its own steps), or the given grid
     if grid_in is not None:
@@ -344,7 +395,7 @@ def _result(parts, case, tab, ell, num, kin, method, snaps, store_states, traced
         else:
             t_np = _np(T)
             idx = [int(np.argmin(np.abs(t_np - s))) for s in snaps]
-            flds = [_point(case, tab, ell, jax.device_put(np.asarray(Y[k])), _f64(float(_np(V[k]))), num)[3]
+            flds = [point_reverse(case, tab, ell, jax.device_put(np.asarray(Y[k])), _f64(float(_np(V[k]))), num)[3]
                     for k in idx]
             snap = {"t": t_np[idx]}
             snap.update({k: jnp.stack([f[k] for f in flds]) for k in FIELDS if k != "x"})

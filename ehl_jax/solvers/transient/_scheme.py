@@ -116,6 +116,45 @@ def _point(case, tab, ell, y, v, num):
     return sc, gap, out, {k: obs[k] for k in FIELDS}
 
 
+def zero_cotangent(x):
+    """The cotangent of an input that is not differentiated: zeros, float0 for an integer or boolean leaf."""
+    x = jnp.asarray(x)
+    if jnp.issubdtype(x.dtype, jnp.inexact):
+        return jnp.zeros_like(x)
+    return np.zeros(x.shape, dtype=jax.dtypes.float0)
+
+
+@partial(jax.custom_vjp, nondiff_argnums=(5,))
+def point_reverse(case, tab, ell, y, v, num):
+    """:func:`_point` for reverse mode only (``jax.grad``, ``jax.vjp``; not ``jax.jvp``): under an eager
+    ``jax.vjp`` the primal runs the exported program and the cotangents an exported VJP program, so neither
+    is traced in a process that has them in its cache folder. The tables and ℓ are not differentiated."""
+    return _point(case, tab, ell, y, v, num)
+
+
+def _point_reverse_fwd(case, tab, ell, y, v, num):
+    return _point(case, tab, ell, y, v, num), (case, tab, ell, y, v)
+
+
+def _point_reverse_bwd(num, res, cot):
+    case, tab, ell, y, v = res
+    case_leaves, y_bar, v_bar = _point_vjp(case, tab, ell, y, v, cot, num=num)
+    case_bar = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), case_leaves)
+    return (case_bar, jax.tree_util.tree_map(zero_cotangent, tab), zero_cotangent(ell), y_bar, v_bar)
+
+
+point_reverse.defvjp(_point_reverse_fwd, _point_reverse_bwd)
+
+
+@exported(static_argnames=("num",))
+def _point_vjp(case, tab, ell, y, v, cot, num):
+    """Cotangents of :func:`_point` in (case, y, v) for the output cotangents ``cot``; the case's as the leaves of
+    its pytree (an export pickles its output structure: plain containers only)."""
+    _, pullback = jax.vjp(lambda c, y_, v_: _point(c, tab, ell, y_, v_, num), case, y, v)
+    case_bar, y_bar, v_bar = pullback(cot)
+    return tuple(jax.tree_util.tree_leaves(case_bar)), y_bar, v_bar
+
+
 @partial(jax.jit, static_argnames=("num",))
 def _augment(case, tab, ell, y, v, num):
     """The driven state of a film state ``y`` at sliding speed v (m/s), the spring in equilibrium."""
