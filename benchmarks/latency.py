@@ -6,6 +6,8 @@ Rows (each a fresh process where the row says so; min and median of ``--repeats`
 * ``ehl-jax tables default --out D`` (tables cached), fresh process;
 * ``ehl-jax stribeck default --out D``, fresh process, warm caches (tables and XLA programs on disk);
 * ``ehl-jax stribeck default --out D``, fresh process, cold: an empty cache folder (``EHL_JAX_CACHE``);
+* seed Fig. 9 (``fig9-sinus-1um``, two periods) and then the first reverse-mode gradient of its mean μ with respect
+  to (τ1, η, h_rms), fresh process, warm caches: the process and the gradient call;
 * seed Fig. 9 (``fig9-sinus-1um``, two periods) in one process after its compile (``engine`` python and graph);
 * the 60-speed Stribeck curve of ``default`` (1e-6 … 10 m/s) in one process after its compile.
 
@@ -43,6 +45,38 @@ def _fresh(cmd, env_extra=None, repeats=3, prepare=None):
         if p.returncode != 0:
             raise RuntimeError(f"{' '.join(cmd)} failed: {p.stderr[-2000:]}")
     return times
+
+
+#: a fresh process that runs seed Fig. 9 and then the first reverse-mode gradient of its mean μ (a fitting user's
+#: first call); prints the gradient call's seconds
+GRADIENT = r"""
+import time
+import jax, jax.numpy as jnp
+import ehl_jax as ej
+from ehl_jax import transient_presets as tp
+p = tp.get("fig9-sinus-1um")
+case = p.load_case()
+r = ej.transient(case, p.kinematics, p.t_end, progress=False)
+def mean_mu(c):
+    return jnp.mean(ej.transient(c, p.kinematics, p.t_end, time_grid=r.time_grid, length_scale=r.ell,
+                                 error_check=False, progress=False).mu)
+t0 = time.perf_counter()
+jax.block_until_ready(ej.value_and_grad(mean_mu, case, ("tau_contact", "viscosity", "h_rms")))
+print(time.perf_counter() - t0)
+"""
+
+
+def _fresh_reported(code, repeats=3):
+    """(process wall times, the seconds each process printed last)."""
+    walls, inner = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        p = subprocess.run([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        walls.append(time.perf_counter() - t0)
+        if p.returncode != 0:
+            raise RuntimeError(f"the gradient script failed: {p.stderr[-2000:]}")
+        inner.append(float(p.stdout.strip().splitlines()[-1]))
+    return walls, inner
 
 
 def _in_process(fn, repeats=3):
@@ -91,6 +125,13 @@ def main(argv=None):
             _fresh([*CLI, "stribeck", "default", "--out", out], repeats=a.repeats, prepare=empty_cache))
         for d in tmp:
             shutil.rmtree(d, ignore_errors=True)
+
+    if not a.no_fig9:
+        subprocess.run([sys.executable, "-c", GRADIENT], check=True, stdout=subprocess.DEVNULL,
+                       stderr=subprocess.DEVNULL)  # its programs into the caches
+        walls, inner = _fresh_reported(GRADIENT, a.repeats)
+        row("Fig. 9 run + first gradient of mean mu (fresh process)", "warm", walls)
+        row("  of which the first value_and_grad call", "warm", inner)
 
     import jax
     import numpy as np

@@ -168,6 +168,39 @@ def test_reverse_mode_equals_forward_mode(tab, truth_curve):
             assert float(g[k]) == pytest.approx(fwd, rel=1e-8), k
 
 
+def test_reverse_adjoint_equals_forward_mode_on_the_fitting_path(tab, truth_curve):
+    """``ej.grad`` (reverse mode: the Stribeck curve's own adjoint) of Σμ over the fitting path equals the
+    forward-mode derivatives of :func:`stribeck_jvp` (the truth curve's tangents) for τ1 and h_rms."""
+    path, idx = stribeck_path(SPEEDS)
+    with single_thread_blas():
+        g = ej.grad(lambda c: jnp.sum(ej.stribeck(c, jnp.asarray(path), numerics=NUM, tables=tab).mu[idx]), TRUTH,
+                    ("tau_contact", "h_rms"))
+    _, ders = truth_curve
+    for j, k in enumerate(("tau_contact", "h_rms")):
+        fwd = float(np.sum(ders["mu"][j])) / float(getattr(TRUTH, k))  # d/d ln x → d/dx
+        assert float(g[k]) == pytest.approx(fwd, rel=1e-8), k
+
+
+@pytest.mark.slow  # compiles the general implicit-JVP path of the curve, ~45 s
+def test_stribeck_reverse_adjoint_equals_the_implicit_jvp_path(tab):
+    """``ej.value_and_grad`` (reverse mode only: the Stribeck curve's own adjoint, λ_k = J_k⁻ᵀ ȳ_k per speed, on
+    exported programs) gives the derivatives of ``jax.value_and_grad`` through the general implicit JVP of every
+    root (which also serves ``jax.jvp``), for six fields and a loss on μ and the minimum gap."""
+    speeds = np.geomspace(1e-3, 1.0, 4)
+    names = ("tau_contact", "viscosity", "h_rms", "youngs_modulus", "radius", "load")
+
+    def loss(c):
+        r = ej.stribeck(c, speeds, numerics=NUM, tables=tab)
+        return jnp.sum(r.mu) + jnp.sum(jnp.log(r.min_gap))
+
+    val, g = ej.value_and_grad(loss, TRUTH, names)
+    x0 = {k: jnp.asarray(getattr(TRUTH, k), jnp.float64) for k in names}
+    val_j, g_j = jax.value_and_grad(lambda x: loss(TRUTH.replace(**x)))(x0)
+    assert float(val) == pytest.approx(float(val_j), rel=1e-9)
+    for k in names:
+        assert float(g[k]) == pytest.approx(float(g_j[k]), rel=1e-7), k
+
+
 @pytest.mark.slow
 def test_steady_jacfwd_and_grad_match_central_differences(tab):
     """``ej.steady`` at one speed of the mixed regime: ``jax.jacfwd`` (forward) and ``jax.grad`` (reverse) of μ

@@ -46,7 +46,10 @@ def _check(params: Sequence[str]):
 
 def _differentiate(f, vals, params, mode):
     if mode == "reverse":
-        return jax.value_and_grad(f)(vals)
+        from ..solvers._reverse import reverse_only
+
+        with reverse_only():
+            return jax.value_and_grad(f)(vals)
     # forward: one run carrying all tangents (jax.vmap over jax.jvp; the primal is not batched, so Python-level
     # stepping on concrete primals, as in ehl_jax.transient, still works)
     eye = jnp.eye(len(params), dtype=jnp.float64)
@@ -77,10 +80,11 @@ def value_and_grad(fn: Callable, case, params: Sequence[str], mode: str = "rever
     tangent per field, batched in one run; ``fn`` may return an array). ``jit=True`` compiles the whole derivative with ``jax.jit`` (for functions
     of :func:`ehl_jax.steady` / :func:`ehl_jax.stribeck`, not :func:`ehl_jax.transient`): the first call compiles,
     later calls with the same ``fn`` object, ``params``, ``mode``, shape fields (hurst, q0, qr, q1, gamma, the
-    tabulated spectrum) and static fields reuse it for any values of the other fields; reverse mode through a
-    Stribeck continuation is then about 2× a forward run instead of about 3.5× (the backward pass is otherwise
-    dispatched operation by operation). As with ``jax.jit``, arrays that ``fn`` closes over are baked in at the
-    first call."""
+    tabulated spectrum) and static fields reuse it for any values of the other fields (about 1.7× a forward
+    Stribeck run; its first call traces and compiles for ~30 s in every fresh process, since the compiled
+    convergence check is a host callback, which JAX keeps out of the persistent cache: for reverse mode outside a
+    compiled caller the default, the curve's own adjoint, is faster from the first call on). As with ``jax.jit``,
+    arrays that ``fn`` closes over are baked in at the first call."""
     _check(params)
     params = tuple(params)
     if mode not in ("reverse", "forward"):

@@ -15,6 +15,7 @@ every repair on the primal values first and differentiated at its roots.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from functools import partial
 
@@ -33,6 +34,7 @@ from ..line_contact.elasticity import unit_elastic_operators, unit_influence_mat
 from ..line_contact.grid import Numerics, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
+from ._reverse import is_reverse_only
 from .newton import newton_solve
 from .status import RESULTS
 
@@ -198,6 +200,87 @@ def _at_roots_padded(case, tab, speeds, ys, ells, num):
     pad = lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], m - n, axis=0)]) if m > n else a  # noqa: E731
     out = _at_roots(case, tab, pad(speeds), pad(jnp.asarray(ys)), pad(jnp.asarray(ells)), num=num)
     return jax.tree_util.tree_map(lambda a: a[:n], out)
+
+
+@partial(jax.custom_vjp, nondiff_argnums=(5,))
+def _roots_reverse(case, tab, speeds, ys, outs, num):
+    """The outputs ``outs`` (observables, states, ℓ) of a Stribeck curve solved on the primal values, as functions
+    of the case for reverse mode: each speed's state y_k is a root of F(y; case, v_k) on the grid of ℓ(case, v_k),
+    so case̅ = Σ_k [(∂post/∂case)ᵀ(obs̅_k, ℓ̅_k) − (∂F/∂case)ᵀλ_k] with λ_k = J_k⁻ᵀ(ȳ_k + (∂obs/∂y)ᵀobs̅_k)
+    (:func:`_stribeck_vjp`). The tables, speeds and states are inputs only. The same derivative as the implicit
+    JVP of :func:`_at_roots`, by reverse mode only (``jax.jvp`` does not apply)."""
+    return outs
+
+
+def _roots_reverse_fwd(case, tab, speeds, ys, outs, num):
+    return outs, (case, tab, speeds, ys)
+
+
+def _roots_reverse_bwd(num, res, cot):
+    case, tab, speeds, ys = res
+    c_obs, c_ys, c_ells = cot[0], cot[1], cot[2]
+    n = speeds.shape[0]
+    m = _padded_length(n)
+    pad = lambda a: jnp.concatenate([a, jnp.zeros((m - n, *a.shape[1:]), a.dtype)]) if m > n else a  # noqa: E731
+    rep = lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], m - n, axis=0)]) if m > n else a  # noqa: E731
+    c_obs = {k: pad(jnp.asarray(v, jnp.float64)) for k, v in c_obs.items()}
+    c_ys, c_ells = pad(c_ys), pad(c_ells)
+    # a speed whose outputs carry no cotangent (the padding; the continuation path of ej.steady before its speed)
+    # needs no factorisation
+    active = functools.reduce(jnp.logical_or, [jnp.any(a.reshape(m, -1) != 0, axis=1)
+                                               for a in (*c_obs.values(), c_ys, c_ells[:, None])])
+    leaves = _stribeck_vjp(case, tab, rep(jnp.asarray(speeds, jnp.float64)), rep(ys), c_obs, c_ys, c_ells, active,
+                           num=num)
+    case_bar = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), leaves)
+    zero = _zero_cotangent
+    return (case_bar, jax.tree_util.tree_map(zero, tab), zero(speeds), zero(ys), jax.tree_util.tree_map(zero, cot))
+
+
+_roots_reverse.defvjp(_roots_reverse_fwd, _roots_reverse_bwd)
+
+
+def _zero_cotangent(x):
+    x = jnp.asarray(x)
+    return jnp.zeros_like(x) if jnp.issubdtype(x.dtype, jnp.inexact) else np.zeros(x.shape, jax.dtypes.float0)
+
+
+@exported(static_argnames=("num",))
+def _stribeck_vjp(case, tab, speeds, ys, c_obs, c_ys, c_ells, active, num: Numerics):
+    """The case's cotangents (the leaves of its pytree) of a Stribeck curve's roots ``ys`` at ``speeds`` for the
+    cotangents of their observables, states and ℓ (:func:`_roots_reverse`): one factorisation, one transposed
+    solve and two VJPs per speed where ``active`` (its outputs carry a cotangent), summed over the speeds."""
+    ops = unit_elastic_operators(num) if num.linear_solver.kernel_inverse else None
+    M = unit_influence_matrix(num) if ops is None else None
+
+    def model_of(cs, v):
+        return Model.build(CaseTables(tab, cs), v, num, M=M, ops=ops)
+
+    def run(acc, inp):
+        v, y, co, cy, ce = inp
+
+        def post(cs, y_):
+            model = model_of(cs, v)
+            obs = observables(model, y_, v)
+            return {k: obs[k] for k in co}, model.grid.ell
+
+        _, pullback = jax.vjp(post, case, y)
+        case_p, y_p = pullback((co, ce))
+        ybar = cy + y_p
+        model = model_of(case, v)
+        factor, solve = model.linear_solver(v)
+        f = factor(y)
+        (lam,) = jax.linear_transpose(lambda b: solve(f, b), ybar)(ybar)  # λ = J⁻ᵀ ȳ
+        _, pull_F = jax.vjp(lambda cs: model_of(cs, v).residual(y, v), case)
+        (case_F,) = pull_F(-lam)
+        return jax.tree_util.tree_map(lambda a, b, c: a + b + c, acc, case_p, case_F)
+
+    def step(acc, inp):
+        active, rest = inp
+        return jax.lax.cond(active, run, lambda a, _: a, acc, rest), None
+
+    zero = jax.tree_util.tree_map(jnp.zeros_like, case)
+    case_bar, _ = jax.lax.scan(step, zero, (active, (speeds, ys, c_obs, c_ys, c_ells)))
+    return tuple(jax.tree_util.tree_leaves(case_bar))
 
 
 def _dry_start(case, tab, v, num: Numerics):
@@ -644,7 +727,21 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
             # jax.grad / jax.jvp outside jit: the curve solved on the primal values (with every repair), then
             # each speed re-solved from its own root (zero Newton iterations) for the implicit-function tangents
             base = stribeck(primal[0], primal[1], num, tab)
-            obs, ys, ells, st, res = _at_roots_padded(case, tab, sp, base.states, base.ell, num)
+            if is_reverse_only() and not _is_traced(tab, speeds):
+                # reverse mode only (ej.value_and_grad): the primal curve's roots, and their adjoint on exported
+                # programs (nothing traced under jax.linearize)
+                from .newton import NewtonStatus
+
+                ys0, ells0 = jnp.asarray(base.states), jnp.asarray(base.ell)
+                obs0 = {k: jnp.asarray(getattr(base, k)) for k in (*SCALARS, *FIELDS)}
+                obs, ys, ells = _roots_reverse(case, tab, jnp.asarray(primal[1], jnp.float64), ys0,
+                                               (obs0, ys0, ells0), num)
+                # the status and residual norms are the primal curve's (not differentiated; the status residual
+                # is not part of the result)
+                st = NewtonStatus(jnp.asarray(base.converged), jnp.asarray(base.iterations), jnp.zeros(ys0.shape[0]))
+                res = jnp.asarray(base.residuals)
+            else:
+                obs, ys, ells, st, res = _at_roots_padded(case, tab, sp, base.states, base.ell, num)
         else:
             obs, ys, ells, st, res = _march_padded(case, tab, sp, y0, ell0, num)
         if throw:
