@@ -232,16 +232,10 @@ def _roots_reverse_bwd(num, res, cot):
     leaves = _stribeck_vjp(case, tab, rep(jnp.asarray(speeds, jnp.float64)), rep(ys), c_obs, c_ys, c_ells, active,
                            num=num)
     case_bar = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), leaves)
-    zero = _zero_cotangent
-    return (case_bar, jax.tree_util.tree_map(zero, tab), zero(speeds), zero(ys), jax.tree_util.tree_map(zero, cot))
+    return case_bar, None, None, None, None  # None: a zero cotangent (no eager zeros per leaf)
 
 
 _roots_reverse.defvjp(_roots_reverse_fwd, _roots_reverse_bwd)
-
-
-def _zero_cotangent(x):
-    x = jnp.asarray(x)
-    return jnp.zeros_like(x) if jnp.issubdtype(x.dtype, jnp.inexact) else np.zeros(x.shape, jax.dtypes.float0)
 
 
 @exported(static_argnames=("num",))

@@ -312,29 +312,17 @@ def _march_bwd(num, max_steps, progress, resid, cot):
     case, tab, ell, carry0, sc0, kin, nodes, codes, ctrl, resume, S = resid
     sym = jax.custom_derivatives.SymbolicZero
     cot = jax.tree_util.tree_map(lambda x: None if type(x) is sym else x, cot, is_leaf=lambda x: type(x) is sym)
-    rest = (tab, ell, kin, nodes, codes, ctrl, resume)
-    case_bar, carry_bar, sc0_bar, rest_bar = _cotangents(case, tab, ell, carry0, sc0, S, cot, rest, num=num,
-                                                         max_steps=max_steps)
-
-    def float0(x, bar):
-        return np.zeros(np.shape(x), dtype=jax.dtypes.float0) if bar is None else bar
-
-    tab_b, ell_b, kin_b, nodes_b, codes_b, ctrl_b, resume_b = (
-        jax.tree_util.tree_map(float0, r, b) for r, b in zip(rest, rest_bar))
-    return case_bar, tab_b, ell_b, carry_bar, sc0_bar, kin_b, nodes_b, codes_b, ctrl_b, resume_b
+    case_bar, carry_bar, sc0_bar = _cotangents(case, tab, ell, carry0, sc0, S, cot, num=num, max_steps=max_steps)
+    # the tables, ℓ, kinematics, nodes, control and resume state are not differentiated: None is a zero cotangent
+    # (no eager zeros per leaf)
+    return case_bar, None, None, carry_bar, sc0_bar, None, None, None, None, None
 
 
-def _cotangents(case, tab, ell, carry0, sc0, S, cot, rest, *, num, max_steps):
-    """(case, carry0, sc0, rest) cotangents of the march (``rest``: the inputs that are not differentiated)."""
+def _cotangents(case, tab, ell, carry0, sc0, S, cot, *, num, max_steps):
+    """(case, carry0, sc0) cotangents of the march."""
     case_leaves, carry_bar, sc0_bar = _cotangents_flat(case, tab, ell, carry0, sc0, S, cot, num=num,
                                                        max_steps=max_steps)
-
-    def zero(x):  # the other inputs are not differentiated: zeros (None for integer leaves: float0 outside)
-        x = jnp.asarray(x)
-        return jnp.zeros_like(x) if jnp.issubdtype(x.dtype, jnp.inexact) else None
-
-    case_bar = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), case_leaves)
-    return case_bar, carry_bar, sc0_bar, jax.tree_util.tree_map(zero, rest)
+    return jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), case_leaves), carry_bar, sc0_bar
 
 
 @exported(static_argnames=("num", "max_steps"))

@@ -51,7 +51,7 @@ from ._grid import (
     squeeze_time_traced,
 )
 from ._results import TransientResult, TransientState
-from ._scheme import _dry_guess, _film_state, _point, _step_solve, point_reverse, with_drive, zero_cotangent
+from ._scheme import _dry_guess, _film_state, _point, _step_solve, point_reverse, with_drive
 from ._start import (
     _check_state_shape,
     _film_length_scale,
@@ -108,7 +108,7 @@ def _dry_state_reverse_bwd(num, res, cot):
     case, tab, ell, y = res
     case_leaves = _dry_state_vjp(case, tab, ell, y, cot[0], num=num)
     case_bar = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), case_leaves)
-    return case_bar, jax.tree_util.tree_map(zero_cotangent, tab), zero_cotangent(ell)
+    return case_bar, None, None  # None: a zero cotangent (the tables and ℓ)
 
 
 dry_state_reverse.defvjp(_dry_state_reverse_fwd, _dry_state_reverse_bwd)

@@ -116,14 +116,6 @@ def _point(case, tab, ell, y, v, num):
     return sc, gap, out, {k: obs[k] for k in FIELDS}
 
 
-def zero_cotangent(x):
-    """The cotangent of an input that is not differentiated: zeros, float0 for an integer or boolean leaf."""
-    x = jnp.asarray(x)
-    if jnp.issubdtype(x.dtype, jnp.inexact):
-        return jnp.zeros_like(x)
-    return np.zeros(x.shape, dtype=jax.dtypes.float0)
-
-
 @partial(jax.custom_vjp, nondiff_argnums=(5,))
 def point_reverse(case, tab, ell, y, v, num):
     """:func:`_point` for reverse mode only (``jax.grad``, ``jax.vjp``; not ``jax.jvp``): under an eager
@@ -140,7 +132,7 @@ def _point_reverse_bwd(num, res, cot):
     case, tab, ell, y, v = res
     case_leaves, y_bar, v_bar = _point_vjp(case, tab, ell, y, v, cot, num=num)
     case_bar = jax.tree_util.tree_unflatten(jax.tree_util.tree_structure(case), case_leaves)
-    return (case_bar, jax.tree_util.tree_map(zero_cotangent, tab), zero_cotangent(ell), y_bar, v_bar)
+    return case_bar, None, None, y_bar, v_bar  # None: a zero cotangent (the tables and ℓ)
 
 
 point_reverse.defvjp(_point_reverse_fwd, _point_reverse_bwd)
