@@ -5,7 +5,10 @@ through the (non-differentiated) table build; naming the fields keeps the others
 raises :class:`~ehl_jax.ParameterError` (were it traced while the tables are passed in explicitly, its gradient
 would silently be zero).
 
-``mode="reverse"`` (default) is one ``jax.value_and_grad``; ``mode="forward"`` is ``jax.jvp`` with one tangent per
+``mode="reverse"`` (default) is one ``jax.value_and_grad``, with the solvers told that no ``jax.jvp`` follows
+(:mod:`ehl_jax.solvers._reverse`): :func:`ehl_jax.stribeck` then differentiates by its own adjoint on exported
+programs (the first gradient in a fresh process costs about the forward curve, later ones 1.2–1.6× it); a plain
+``jax.grad`` takes the general implicit JVP of every root. ``mode="forward"`` is ``jax.jvp`` with one tangent per
 named field, batched (``jax.vmap``) in one run (better than reverse mode for a vector-valued ``fn`` and few
 fields; ``fn`` may then return an array, and each derivative has its shape). ``jit=True`` compiles it.
 """
