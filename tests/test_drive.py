@@ -125,7 +125,12 @@ def test_stick_slip_at_constant_drive_speed(base):
 @pytest.mark.slow
 def test_drive_gradients_match_finite_differences(base):
     """Reverse mode (the compiled march's discrete adjoint) and forward mode (the Python engine) of ∫μ_drive dt
-    with respect to ln k and ln m, against central differences on the same grids."""
+    with respect to ln k and ln m, against each other and against central differences on the same grids.
+
+    The mass moves ∫μ_drive dt by only ~2e-9 over ±1e-4 in ln m, the size of the Newton tolerance's noise in the
+    integral (measured: the ±1e-4 difference quotient scatters between −1.051e-5 and −1.054e-5 from run to run),
+    so ln m is differenced with a step of 1e-2: ±1e-3 and ±1e-2 agree to 7e-5 relative and with both modes
+    (−1.05207e-5) to 1e-4."""
     import jax
     import jax.numpy as jnp
 
@@ -143,11 +148,12 @@ def test_drive_gradients_match_finite_differences(base):
 
     z = jnp.array([np.log(1e5), 0.0])
     g_rev = np.asarray(jax.grad(f)(z, "graph"))
-    h = 1e-4
-    fd = np.array([(float(f(z + h * e, "graph")) - float(f(z - h * e, "graph"))) / (2 * h) for e in np.eye(2)])
+    steps = (1e-4, 1e-2)  # ln k, ln m (see above)
+    fd = np.array([(float(f(z + h * e, "graph")) - float(f(z - h * e, "graph"))) / (2 * h)
+                   for h, e in zip(steps, np.eye(2))])
     np.testing.assert_allclose(g_rev, fd, rtol=1e-4, atol=1e-9 * np.max(np.abs(fd)))
-    _, g_fwd = jax.jvp(lambda zz: f(zz, "python"), (z,), (jnp.array([1.0, 0.0]),))
-    np.testing.assert_allclose(float(g_fwd), fd[0], rtol=1e-4)
+    g_fwd = [float(jax.jvp(lambda zz: f(zz, "python"), (z,), (e,))[1]) for e in jnp.eye(2)]
+    np.testing.assert_allclose(g_fwd, g_rev, rtol=1e-6)  # the two implicit derivatives of the same solves
 
 
 @pytest.mark.slow
