@@ -35,7 +35,7 @@ from ..line_contact.grid import Numerics, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
 from ._reverse import is_reverse_only
-from .newton import newton_solve
+from .newton import NewtonStatus, newton_solve
 from .status import RESULTS
 
 
@@ -197,9 +197,14 @@ def _at_roots_padded(case, tab, speeds, ys, ells, num):
     """:func:`_at_roots` padded (repeating the last speed and state) like the march."""
     n = speeds.shape[0]
     m = _padded_length(n)
-    pad = lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], m - n, axis=0)]) if m > n else a  # noqa: E731
+    pad = partial(_repeat_last, m=m)
     out = _at_roots(case, tab, pad(speeds), pad(jnp.asarray(ys)), pad(jnp.asarray(ells)), num=num)
     return jax.tree_util.tree_map(lambda a: a[:n], out)
+
+
+def _repeat_last(a, m: int):
+    """``a`` padded to ``m`` entries along its first axis by repeating its last entry (the padded speeds)."""
+    return jnp.concatenate([a, jnp.repeat(a[-1:], m - a.shape[0], axis=0)]) if m > a.shape[0] else a
 
 
 @partial(jax.custom_vjp, nondiff_argnums=(5,))
@@ -222,7 +227,7 @@ def _roots_reverse_bwd(num, res, cot):
     n = speeds.shape[0]
     m = _padded_length(n)
     pad = lambda a: jnp.concatenate([a, jnp.zeros((m - n, *a.shape[1:]), a.dtype)]) if m > n else a  # noqa: E731
-    rep = lambda a: jnp.concatenate([a, jnp.repeat(a[-1:], m - n, axis=0)]) if m > n else a  # noqa: E731
+    rep = partial(_repeat_last, m=m)
     c_obs = {k: pad(jnp.asarray(v, jnp.float64)) for k, v in c_obs.items()}
     c_ys, c_ells = pad(c_ys), pad(c_ells)
     # a speed whose outputs carry no cotangent (the padding; the continuation path of ej.steady before its speed)
@@ -724,8 +729,6 @@ def stribeck(case, speeds, numerics: Numerics | None = None, tables=None, initia
             if is_reverse_only() and not _is_traced(tab, speeds):
                 # reverse mode only (ej.value_and_grad): the primal curve's roots, and their adjoint on exported
                 # programs (nothing traced under jax.linearize)
-                from .newton import NewtonStatus
-
                 ys0, ells0 = jnp.asarray(base.states), jnp.asarray(base.ell)
                 obs0 = {k: jnp.asarray(getattr(base, k)) for k in (*SCALARS, *FIELDS)}
                 obs, ys, ells = _roots_reverse(case, tab, jnp.asarray(primal[1], jnp.float64), ys0,
@@ -819,7 +822,6 @@ def _repair(case, tab, num, speeds, y0, ell0, obs, ys, ells, st, res, throw: boo
             for i in range(rest.size):
                 store(k + 1 + i, {name: o2[name][i] for name in obs}, y2[i], e2[i],
                       jax.tree_util.tree_map(lambda a, i=i: a[i], s2), r2[i])
-    from .newton import NewtonStatus
 
     return obs, ys, ells, NewtonStatus(cv, it, rn), res, tuple(given_up[k] for k in sorted(given_up))
 
