@@ -195,7 +195,12 @@ def test_drive_columns_and_toml_round_trip(tmp_path):
 @pytest.mark.slow
 def test_jit_vmap_over_the_drive_stiffness_matches_the_concrete_runs(base):
     """A design map over the arm's stiffness: ``jax.jit(jax.vmap(...))`` of driven runs (the oscillator step cap
-    traced) equals each concrete run (measured: 1e-15)."""
+    traced) equals each concrete run. The two are different compiled programs whose round-off differs; the
+    adaptive step control turns that into shifts of the step times (measured: up to 1.4e-8 s over 0.3 s, Newton
+    iteration counts differing by one at a few steps), and the values at the shifted times differ by up to 3e-7
+    relative for μ_drive and 1.5e-5 of the local sliding speed where it is small (k = 1e5; 1.2e-9 s, 9e-8 and
+    3e-6 for k = 3e5). So the times are compared to 1e-7 s and the values to 1e-5 (the sliding speed: of its
+    largest value); a wrong batch member or a lost drive entry would differ at O(1)."""
     import jax
     import jax.numpy as jnp
 
@@ -210,9 +215,10 @@ def test_jit_vmap_over_the_drive_stiffness_matches_the_concrete_runs(base):
     for i, r in enumerate(refs):
         n = int(b.n_points[i])
         assert n == r.t.size
-        np.testing.assert_allclose(np.asarray(b.mu_drive[i, :n]), np.asarray(r.mu_drive), rtol=1e-10, atol=1e-13)
-        np.testing.assert_allclose(np.asarray(b.sliding_speed[i, :n]), np.asarray(r.sliding_speed), rtol=1e-10,
-                                   atol=1e-13)
+        np.testing.assert_allclose(np.asarray(b.t[i, :n]), np.asarray(r.t), rtol=0.0, atol=1e-7)
+        np.testing.assert_allclose(np.asarray(b.mu_drive[i, :n]), np.asarray(r.mu_drive), rtol=1e-5, atol=1e-13)
+        v = np.asarray(r.sliding_speed)
+        np.testing.assert_allclose(np.asarray(b.sliding_speed[i, :n]), v, rtol=0.0, atol=1e-5 * np.max(np.abs(v)))
 
 
 def test_boundary_slip_is_the_harmonic_oscillator(base):
