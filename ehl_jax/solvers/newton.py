@@ -107,6 +107,16 @@ def _at_root_jvp(primals, tangents, *, F, linsolve):
     return y, -solve(factor(y), dF)  # linear in dF: JAX transposes it (triangular/tridiagonal solves) for grad
 
 
+def root_cotangents(factors, solve, y_bar, residual_of, params):
+    """Reverse mode at a root y* of F(y; params) = 0 (implicit function theorem): λ = J⁻ᵀȳ with the Newton
+    factorisation ``factors`` of J = ∂F/∂y at y* (``solve(factors, b)`` = J⁻¹b, transposed by JAX), and the
+    parameters' cotangents −(∂F/∂params)ᵀλ, ``residual_of(params)`` being F(y*; params)."""
+    (lam,) = jax.linear_transpose(lambda b: solve(factors, b), y_bar)(y_bar)
+    _, pullback = jax.vjp(residual_of, params)
+    (bar,) = pullback(-lam)
+    return bar
+
+
 def newton_solve(F: Callable, y0, args=None, *, tol: float, max_iter: int, max_dlog: float, n_log: int,
                  chord: int = 4, linsolve: Callable | None = None, weights: Callable | None = None,
                  retry_from=None, factors=None, use_factors=None):

@@ -35,7 +35,7 @@ from ..line_contact.grid import Numerics, make_grid
 from ..line_contact.model import Model, Transient
 from ..tabulate import CaseTables, table_for
 from ._reverse import is_reverse_only
-from .newton import NewtonStatus, newton_solve
+from .newton import NewtonStatus, newton_solve, root_cotangents
 from .status import RESULTS
 
 
@@ -265,12 +265,8 @@ def _stribeck_vjp(case, tab, speeds, ys, c_obs, c_ys, c_ells, active, num: Numer
         _, pullback = jax.vjp(post, case, y)
         case_p, y_p = pullback((co, ce))
         ybar = cy + y_p
-        model = model_of(case, v)
-        factor, solve = model.linear_solver(v)
-        f = factor(y)
-        (lam,) = jax.linear_transpose(lambda b: solve(f, b), ybar)(ybar)  # λ = J⁻ᵀ ȳ
-        _, pull_F = jax.vjp(lambda cs: model_of(cs, v).residual(y, v), case)
-        (case_F,) = pull_F(-lam)
+        factor, solve = model_of(case, v).linear_solver(v)
+        case_F = root_cotangents(factor(y), solve, ybar, lambda cs: model_of(cs, v).residual(y, v), case)
         return jax.tree_util.tree_map(lambda a, b, c: a + b + c, acc, case_p, case_F)
 
     def step(acc, inp):

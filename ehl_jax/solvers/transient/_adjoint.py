@@ -12,6 +12,7 @@ import numpy as np
 from ... import _config  # noqa: F401
 from ...line_contact.elasticity import unit_elastic_operators
 from ...line_contact.model import Transient
+from ..newton import root_cotangents
 from ._scheme import _chunk, _model, _point_values, _step_linear_solver, _step_residual
 
 
@@ -79,14 +80,12 @@ def _chunk_adjoint(case, tab, ell, carry, xs, ys, st, gs, os_, c_carry, c_ys, c_
         model = _model(case, tab, ell, num, ops)
         tr = tr_of(x, g, gp, o)
         factor, solve = _step_linear_solver(model, y1, v, tr)
-        f = factor(y1)
-        (lam,) = jax.linear_transpose(lambda b: solve(f, b), ybar)(ybar)  # λ = J⁻ᵀȳ, the Newton factorisation
 
-        def F(cs, g_, gp_, o_):
+        def F(p):  # the step's residual at y1 as a function of the case and the previous steps' data
+            cs, g_, gp_, o_ = p
             return _step_residual(_model(cs, tab, ell, num, ops), y1, v, tr_of(x, g_, gp_, o_))
 
-        _, vjp_F = jax.vjp(F, case, g, gp, o)
-        case_F, gb, gpb, ob = vjp_F(-lam)
+        case_F, gb, gpb, ob = root_cotangents(factor(y1), solve, ybar, F, (case, g, gp, o))
         cbar_case = jax.tree_util.tree_map(lambda a, b, c: a + b + c, cbar_case, case_p, case_F)
         return ((cyp, cgp + gb, gpb, ob, jnp.zeros_like(cyp)), cbar_case)
 

@@ -77,17 +77,17 @@ def _dry_state(case, tab, ell, num):
 
     model = _model(case, tab, ell, num)
     guess = _dry_guess(case, tab, ell, num)
-    y, st = _step_solve(model, _f64(0.0), _dry_tr(model, case, tab, ell, num), guess)
+    y, st = _step_solve(model, _f64(0.0), _dry_tr(model, guess), guess)
     return y, st[0] > 0.5
 
 
-def _dry_tr(model, case, tab, ell, num):
-    """The step data of the dry state's implicit step, from the rough-Hertz guess."""
+def _dry_tr(model, guess):
+    """The step data of the dry state's implicit step from the rough-Hertz ``guess`` (its gap is ū^n)."""
     from ...line_contact.model import Transient
     from ._grid import DT_DRY
 
-    g = model.fields(_dry_guess(case, tab, ell, num), friction=False)["gap"]
-    return Transient(gap_prev=g, out_prev=jnp.zeros(num.n_cells), dt=_f64(DT_DRY), theta=_f64(1.0))
+    g = model.fields(guess, friction=False)["gap"]
+    return Transient(gap_prev=g, out_prev=jnp.zeros(model.n), dt=_f64(DT_DRY), theta=_f64(1.0))
 
 
 @partial(jax.custom_vjp, nondiff_argnums=(3,))
@@ -117,22 +117,18 @@ dry_state_reverse.defvjp(_dry_state_reverse_fwd, _dry_state_reverse_bwd)
 @exported(static_argnames=("num",))
 def _dry_state_vjp(case, tab, ell, y, y_bar, num):
     """The case's cotangents (the leaves of its pytree) of the dry state y for its cotangent ``y_bar``."""
+    from ..newton import root_cotangents
     from ._scheme import _model, _step_linear_solver, _step_residual
 
     v = _f64(0.0)
     model = _model(case, tab, ell, num)
-    tr = _dry_tr(model, case, tab, ell, num)
-    factor, solve = _step_linear_solver(model, y, v, tr)
-    f = factor(y)
-    (lam,) = jax.linear_transpose(lambda b: solve(f, b), y_bar)(y_bar)
+    factor, solve = _step_linear_solver(model, y, v, _dry_tr(model, _dry_guess(case, tab, ell, num)))
 
     def F(c):
         m = _model(c, tab, ell, num)
-        return _step_residual(m, y, v, _dry_tr(m, c, tab, ell, num))
+        return _step_residual(m, y, v, _dry_tr(m, _dry_guess(c, tab, ell, num)))
 
-    _, pullback = jax.vjp(F, case)
-    (case_bar,) = pullback(-lam)
-    return tuple(jax.tree_util.tree_leaves(case_bar))
+    return tuple(jax.tree_util.tree_leaves(root_cotangents(factor(y), solve, y_bar, F, case)))
 
 
 @jax.jit
